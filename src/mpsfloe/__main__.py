@@ -1,0 +1,3 @@
+from mpsfloe.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,114 @@
+"""The command line: mpsfloe run | cases | check.
+
+Exit status: 0 success, 2 bad input (case file or arguments), 3 the run failed.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from mpsfloe.config import CaseError, builtin_cases, load_case
+
+EXIT_BAD_INPUT = 2
+EXIT_RUN_FAILED = 3
+
+
+class ArgParser(argparse.ArgumentParser):
+    def error(self, message):
+        print(f"mpsfloe: error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = ArgParser(prog="mpsfloe", description="MPS particle simulator for floating bodies at coastal structures")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=ArgParser)
+    run = sub.add_parser("run", help="run a case (built-in name or TOML file)")
+    run.add_argument("case", help="built-in case name (see 'mpsfloe cases') or path to a .toml file")
+    run.add_argument("--out", type=Path, help="run directory (default runs/CASE)")
+    run.add_argument("--end-time", type=float, help="override time.end_time_s")
+    run.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+                     help="override any case key, e.g. --set particles.spacing_m=0.02")
+    run.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
+    run.add_argument("--quiet", action="store_true", help="no progress display")
+    sub.add_parser("cases", help="list the built-in cases")
+    check = sub.add_parser("check", help="validate a case and report its particle counts, without running")
+    check.add_argument("case")
+    check.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
+    return p
+
+
+def _load(name, overrides, end_time=None):
+    if end_time is not None:
+        overrides = [*overrides, f"time.end_time_s={end_time!r}"]
+    case, _ = load_case(name, overrides)
+    return case
+
+
+def cmd_cases() -> int:
+    import tomllib
+    for name, path in builtin_cases().items():
+        data = tomllib.loads(path.read_text())
+        print(f"{name:20s} {data.get('case', {}).get('description', '')}")
+    return 0
+
+
+def cmd_check(args) -> int:
+    from mpsfloe.geometry import build_geometry
+    case = _load(args.case, args.set)
+    geo = _build(case, build_geometry)
+    for w in geo.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    counts = geo.particles.counts_by_kind()
+    print(f"{case.case.name}: {geo.particles.count} particles " +
+          ", ".join(f"{k} {v}" for k, v in counts.items()))
+    return 0
+
+
+def _build(case, builder):
+    try:
+        return builder(case)
+    except ValueError as exc:
+        raise CaseError(f"case '{case.case.name}': {exc}") from None
+
+
+def cmd_run(args) -> int:
+    from mpsfloe.simulation import RunError, Simulation, prepare_run_dir
+    case = _load(args.case, args.set, args.end_time)
+    out = args.out or Path("runs") / case.case.name
+    try:
+        out = prepare_run_dir(out, args.overwrite)
+    except RunError as exc:
+        print(f"mpsfloe: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    sim = _build(case, lambda c: Simulation(c, out))
+    for w in sim.geometry.warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    counts = sim.particles.counts_by_kind()
+    print(f"{case.case.name}: {sim.particles.count} particles ({', '.join(f'{k} {v}' for k, v in counts.items())}), "
+          f"d = {case.particles.spacing_m:g} m, to t = {sim.end_time_s:g} s -> {out}", flush=True)
+    try:
+        summary = sim.run(progress=not args.quiet)
+    except RunError as exc:
+        print(f"mpsfloe: run failed: {exc}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    print(f"done: {summary['steps']} steps in {summary['wall_time_s']:.1f} s "
+          f"({summary['ms_per_step']:.1f} ms/step, {summary['particle_steps_per_s']:.3g} particle-steps/s); "
+          f"outputs in {out}")
+    return 0
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "cases":
+            return cmd_cases()
+        if args.command == "check":
+            return cmd_check(args)
+        return cmd_run(args)
+    except CaseError as exc:
+        print(f"mpsfloe: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("mpsfloe: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,294 @@
+"""Case files: a typed, validated schema with units in the key names.
+
+A case is a TOML file (see cases/*.toml). Unknown keys are rejected, physical
+ranges are checked, and every problem is reported as a CaseError whose message
+names the file, the key and what is wrong.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+BUILTIN_DIR = Path(__file__).parent / "cases"
+MAX_LATTICE_POINTS = 2.0e7
+
+
+class CaseError(ValueError):
+    """A case file is unreadable or invalid; the message is meant for the user."""
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Point = tuple[Finite, Finite]
+
+
+class CaseInfo(Strict):
+    name: str
+    description: str = ""
+
+
+class Domain(Strict):
+    """The box particles move in; walls are built around it in a margin of wall rows."""
+    x_min_m: Finite
+    x_max_m: Finite
+    y_min_m: Finite
+    y_max_m: Finite
+    on_exit: Literal["error", "remove"] = "error"
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.x_max_m <= self.x_min_m:
+            raise ValueError("x_max_m must be larger than x_min_m")
+        if self.y_max_m <= self.y_min_m:
+            raise ValueError("y_max_m must be larger than y_min_m")
+        return self
+
+
+class ParticlesCfg(Strict):
+    spacing_m: Positive
+    wall_rows: Annotated[int, Field(ge=1, le=10)] = 2
+    dummy_rows: Annotated[int, Field(ge=0, le=10)] = 2
+
+
+class FluidCfg(Strict):
+    density_kg_m3: Positive = 1000.0
+    kinematic_viscosity_m2_s: NonNegative = 1.0e-6
+    gravity_m_s2: Annotated[float, Field(ge=0, le=100, allow_inf_nan=False)] = 9.81
+
+
+class MPSCfg(Strict):
+    """Model choices; the defaults are the standard MPS of Koshizuka & Oka (1996)."""
+    radius_number_density_d: Annotated[float, Field(gt=1, le=6, allow_inf_nan=False)] = 2.1
+    radius_laplacian_d: Annotated[float, Field(gt=1, le=6, allow_inf_nan=False)] = 3.1
+    surface_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.97
+    pressure_relaxation: Annotated[float, Field(gt=0, le=1)] = 0.2
+    compressibility_1_Pa: Annotated[float, Field(ge=0, le=1e-6)] = 0.45e-9
+    negative_pressure: Literal["clamp", "keep"] = "clamp"
+    gradient: Literal["min_pressure", "difference"] = "min_pressure"
+    collision: Literal["standard", "off"] = "standard"
+    collision_distance_d: Annotated[float, Field(gt=0, lt=1)] = 0.5
+    restitution: Annotated[float, Field(ge=0, le=1)] = 0.2
+
+
+class SolverCfg(Strict):
+    method: Literal["cg_amg", "cg_jacobi", "direct"] = "cg_amg"
+    relative_tolerance: Annotated[float, Field(gt=0, lt=1)] = 1.0e-6
+    max_iterations: Annotated[int, Field(ge=1)] = 2000
+
+
+class TimeCfg(Strict):
+    end_time_s: Positive
+    courant: Annotated[float, Field(gt=0, le=1)] = 0.2
+    max_dt_s: Positive = 1.0e-3
+    fixed_dt_s: Positive | None = None
+
+
+class OutputCfg(Strict):
+    interval_s: Positive = 0.05
+    vtu: bool = True
+    sort_interval_steps: Annotated[int, Field(ge=1)] = 10
+
+
+class Rectangle(Strict):
+    type: Literal["rectangle"]
+    name: str = ""
+    x_min_m: Finite
+    x_max_m: Finite
+    y_min_m: Finite
+    y_max_m: Finite
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.x_max_m <= self.x_min_m or self.y_max_m <= self.y_min_m:
+            raise ValueError("needs x_min_m < x_max_m and y_min_m < y_max_m")
+        return self
+
+    def bbox(self):
+        return self.x_min_m, self.x_max_m, self.y_min_m, self.y_max_m
+
+
+class Polygon(Strict):
+    type: Literal["polygon"]
+    name: str = ""
+    vertices_m: Annotated[list[Point], Field(min_length=3)]
+
+    @model_validator(mode="after")
+    def _area(self):
+        xs = [v[0] for v in self.vertices_m]
+        ys = [v[1] for v in self.vertices_m]
+        area = 0.5 * abs(sum(xs[i] * ys[i - 1] - xs[i - 1] * ys[i] for i in range(len(xs))))
+        if area <= 0:
+            raise ValueError("polygon has zero area")
+        return self
+
+    def bbox(self):
+        xs = [v[0] for v in self.vertices_m]
+        ys = [v[1] for v in self.vertices_m]
+        return min(xs), max(xs), min(ys), max(ys)
+
+
+class Tank(Rectangle):
+    """An open-top tank: walls on the left, right and bottom of the inner box
+    x_min_m..x_max_m, y_min_m..y_max_m (y_max_m is the top of its side walls)."""
+    type: Literal["tank"]
+
+
+Region = Annotated[Union[Rectangle, Polygon], Field(discriminator="type")]
+Solid = Annotated[Union[Rectangle, Polygon, Tank], Field(discriminator="type")]
+
+
+class Case(Strict):
+    case: CaseInfo
+    domain: Domain
+    particles: ParticlesCfg
+    fluid: FluidCfg = FluidCfg()
+    mps: MPSCfg = MPSCfg()
+    solver: SolverCfg = SolverCfg()
+    time: TimeCfg
+    output: OutputCfg = OutputCfg()
+    fluid_regions: Annotated[list[Region], Field(min_length=1)]
+    solids: list[Solid] = []
+
+    @model_validator(mode="after")
+    def _inside(self):
+        d = self.domain
+        eps = 1e-9
+        for k, r in enumerate(self.fluid_regions):
+            x0, x1, y0, y1 = r.bbox()
+            if x0 < d.x_min_m - eps or x1 > d.x_max_m + eps or y0 < d.y_min_m - eps or y1 > d.y_max_m + eps:
+                raise ValueError(f"fluid_regions.{k} ({r.name or r.type}) lies outside the domain")
+        margin = self.wall_margin_m
+        for k, s in enumerate(self.solids):
+            x0, x1, y0, y1 = s.bbox()
+            if isinstance(s, Tank):
+                x0, x1, y0 = x0 - margin, x1 + margin, y0 - margin
+            if (x0 < d.x_min_m - margin - eps or x1 > d.x_max_m + margin + eps
+                    or y0 < d.y_min_m - margin - eps or y1 > d.y_max_m + margin + eps):
+                raise ValueError(f"solids.{k} ({s.name or s.type}) lies outside the domain "
+                                 f"and its wall margin of {margin:g} m")
+        if self.mps.radius_laplacian_d < self.mps.radius_number_density_d:
+            raise ValueError("mps.radius_laplacian_d must be at least mps.radius_number_density_d")
+        spacing = self.particles.spacing_m
+        width, height = d.x_max_m - d.x_min_m, d.y_max_m - d.y_min_m
+        if min(width, height) / spacing < 4:
+            raise ValueError(f"particles.spacing_m = {spacing:g} m is too coarse for a "
+                             f"{width:g} m x {height:g} m domain")
+        lattice_points = (width / spacing + 20) * (height / spacing + 20)
+        if lattice_points > MAX_LATTICE_POINTS:
+            raise ValueError(f"particles.spacing_m = {spacing:g} m is too fine: the domain would hold "
+                             f"{lattice_points:.2g} lattice points (limit {MAX_LATTICE_POINTS:.0e})")
+        rows = self.particles.wall_rows + self.particles.dummy_rows
+        if rows <= self.mps.radius_laplacian_d - 1.0:
+            raise ValueError(f"particles.wall_rows + particles.dummy_rows = {rows} is thinner than the "
+                             f"Laplacian radius ({self.mps.radius_laplacian_d:g} d): walls need more rows")
+        return self
+
+    @property
+    def wall_margin_m(self) -> float:
+        """Thickness of wall + dummy rows, the band outside the domain walls may use."""
+        return (self.particles.wall_rows + self.particles.dummy_rows) * self.particles.spacing_m
+
+
+# ------------------------------------------------------------------ loading
+
+def builtin_cases() -> dict[str, Path]:
+    return {p.stem: p for p in sorted(BUILTIN_DIR.glob("*.toml"))}
+
+
+def resolve_case_path(name_or_path: str) -> Path:
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise CaseError(f"case file '{p}' does not exist")
+        return p
+    cases = builtin_cases()
+    if name_or_path in cases:
+        return cases[name_or_path]
+    raise CaseError(f"'{name_or_path}' is neither a case file nor a built-in case "
+                    f"(built-in: {', '.join(cases)})")
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """'a.b.c=VALUE' -> (['a','b','c'], value); VALUE is read as TOML, else as a string."""
+    if "=" not in text:
+        raise CaseError(f"--set '{text}': expected KEY.PATH=VALUE")
+    key, raw = text.split("=", 1)
+    path = [k for k in key.strip().split(".") if k]
+    if not path:
+        raise CaseError(f"--set '{text}': empty key")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return path, value
+
+
+def apply_override(data: dict, path: list[str], value: Any, label: str) -> None:
+    node: Any = data
+    for k, key in enumerate(path[:-1]):
+        nxt = node[int(key)] if isinstance(node, list) and key.isdigit() and int(key) < len(node) else (
+            node.get(key) if isinstance(node, dict) else None)
+        if nxt is None:
+            if isinstance(node, dict):
+                nxt = node.setdefault(key, {})
+            else:
+                raise CaseError(f"--set {label}: no entry '{'.'.join(path[:k + 1])}'")
+        node = nxt
+    last = path[-1]
+    if isinstance(node, list):
+        if not (last.isdigit() and int(last) < len(node)):
+            raise CaseError(f"--set {label}: no entry '{'.'.join(path)}'")
+        node[int(last)] = value
+    elif isinstance(node, dict):
+        node[last] = value
+    else:
+        raise CaseError(f"--set {label}: '{'.'.join(path[:-1])}' is not a table")
+
+
+def _describe(err: dict) -> str:
+    loc = ".".join(str(p) for p in err["loc"] if not (isinstance(p, str) and p in
+                                                      ("rectangle", "polygon", "tank")))
+    kind = err["type"]
+    if kind == "missing":
+        what = "is missing" if "." in loc else "section is missing"
+        return f"'{loc}' {what}"
+    if kind == "extra_forbidden":
+        return f"unknown key '{loc}'"
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    return f"'{loc}': {msg}" if loc else msg
+
+
+def validate_case(data: dict, source: str) -> Case:
+    try:
+        return Case.model_validate(data)
+    except ValidationError as exc:
+        errors = exc.errors()
+        first = _describe(errors[0])
+        more = f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})" if len(errors) > 1 else ""
+        raise CaseError(f"case file '{source}': {first}{more}") from None
+
+
+def load_case(name_or_path: str, overrides: list[str] = ()) -> tuple[Case, dict]:
+    """Read, override and validate a case. Returns (case, the raw dict as run)."""
+    path = resolve_case_path(name_or_path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"case file '{path}': not valid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CaseError(f"case file '{path}': cannot be read: {exc}") from None
+    for text in overrides:
+        keys, value = parse_override(text)
+        apply_override(data, keys, value, text)
+    return validate_case(data, str(path)), data

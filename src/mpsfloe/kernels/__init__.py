@@ -1,0 +1,1 @@
+"""Numba kernels: pure functions over particle arrays, parallel over particles."""

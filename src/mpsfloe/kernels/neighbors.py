@@ -1,0 +1,146 @@
+"""Cell-linked list and Verlet neighbour list (compressed rows).
+
+The list holds, for each particle i, every j != i within `radius_m` at build time.
+It is built with a skin (radius = largest kernel radius + skin) and stays valid
+until some particle has moved more than skin/2 since the build (`needs_rebuild`).
+Kernels recompute distances and apply their own radius.
+"""
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True)
+def cell_index(pos_m, origin_m, cell_size_m, ncx, ncy):
+    """Linear cell index of each particle (clamped to the grid)."""
+    n = pos_m.shape[0]
+    cell = np.empty(n, np.int64)
+    for i in range(n):
+        cx = int(np.floor((pos_m[i, 0] - origin_m[0]) / cell_size_m))
+        cy = int(np.floor((pos_m[i, 1] - origin_m[1]) / cell_size_m))
+        cx = min(max(cx, 0), ncx - 1)
+        cy = min(max(cy, 0), ncy - 1)
+        cell[i] = cy * ncx + cx
+    return cell
+
+
+@njit(cache=True)
+def bin_particles(cell, ncells):
+    """Counting sort by cell: particles of cell c are order[start[c]:start[c+1]]."""
+    n = cell.shape[0]
+    start = np.zeros(ncells + 1, np.int64)
+    for i in range(n):
+        start[cell[i] + 1] += 1
+    for c in range(ncells):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        c = cell[i]
+        order[fill[c]] = i
+        fill[c] += 1
+    return start, order
+
+
+@njit(parallel=True, cache=True)
+def _count(pos_m, cell, start, order, ncx, ncy, r2):
+    n = pos_m.shape[0]
+    counts = np.zeros(n, np.int64)
+    for i in prange(n):
+        cx = cell[i] % ncx
+        cy = cell[i] // ncx
+        c = 0
+        for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
+            for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
+                g = gy * ncx + gx
+                for k in range(start[g], start[g + 1]):
+                    j = order[k]
+                    if j == i:
+                        continue
+                    dx = pos_m[j, 0] - pos_m[i, 0]
+                    dy = pos_m[j, 1] - pos_m[i, 1]
+                    if dx * dx + dy * dy < r2:
+                        c += 1
+        counts[i] = c
+    return counts
+
+
+@njit(parallel=True, cache=True)
+def _fill(pos_m, cell, start, order, ncx, ncy, r2, ptr, idx):
+    n = pos_m.shape[0]
+    for i in prange(n):
+        cx = cell[i] % ncx
+        cy = cell[i] // ncx
+        c = ptr[i]
+        for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
+            for gx in range(max(cx - 1, 0), min(cx + 2, ncx)):
+                g = gy * ncx + gx
+                for k in range(start[g], start[g + 1]):
+                    j = order[k]
+                    if j == i:
+                        continue
+                    dx = pos_m[j, 0] - pos_m[i, 0]
+                    dy = pos_m[j, 1] - pos_m[i, 1]
+                    if dx * dx + dy * dy < r2:
+                        idx[c] = j
+                        c += 1
+        # rows sorted by index: the PPE matrix is assembled straight from them
+        idx[ptr[i]:c].sort()
+
+
+@njit(parallel=True, cache=True)
+def max_displacement(pos_m, pos_ref_m):
+    """Largest distance any particle has moved from its reference position."""
+    n = pos_m.shape[0]
+    d2 = np.zeros(n)
+    for i in prange(n):
+        dx = pos_m[i, 0] - pos_ref_m[i, 0]
+        dy = pos_m[i, 1] - pos_ref_m[i, 1]
+        d2[i] = dx * dx + dy * dy
+    return np.sqrt(d2.max()) if n > 0 else 0.0
+
+
+class NeighborList:
+    """Verlet list over a fixed grid of square cells (cell size = list radius)."""
+
+    def __init__(self, origin_m, extent_m, radius_m: float, skin_m: float):
+        self.radius_m = float(radius_m)
+        self.skin_m = float(skin_m)
+        self.origin_m = np.asarray(origin_m, dtype=np.float64)
+        self.ncx = max(int(np.ceil(extent_m[0] / radius_m)), 1)
+        self.ncy = max(int(np.ceil(extent_m[1] / radius_m)), 1)
+        self.ptr = np.zeros(1, np.int64)
+        self.idx = np.zeros(0, np.int64)
+        self.pos_at_build_m = np.zeros((0, 2))
+        self.builds = 0
+
+    def cells(self, pos_m):
+        return cell_index(pos_m, self.origin_m, self.radius_m, self.ncx, self.ncy)
+
+    def build(self, pos_m) -> None:
+        cell = self.cells(pos_m)
+        start, order = bin_particles(cell, self.ncx * self.ncy)
+        r2 = self.radius_m ** 2
+        counts = _count(pos_m, cell, start, order, self.ncx, self.ncy, r2)
+        ptr = np.zeros(pos_m.shape[0] + 1, np.int64)
+        np.cumsum(counts, out=ptr[1:])
+        idx = np.empty(ptr[-1], np.int64)
+        _fill(pos_m, cell, start, order, self.ncx, self.ncy, r2, ptr, idx)
+        self.ptr, self.idx = ptr, idx
+        self.pos_at_build_m = pos_m.copy()
+        self.builds += 1
+
+    def needs_rebuild(self, pos_m) -> bool:
+        if pos_m.shape != self.pos_at_build_m.shape:
+            return True
+        return max_displacement(pos_m, self.pos_at_build_m) > 0.5 * self.skin_m
+
+    def ensure(self, pos_m) -> bool:
+        """Rebuild if the list may miss a pair; True if it was rebuilt."""
+        if self.needs_rebuild(pos_m):
+            self.build(pos_m)
+            return True
+        return False
+
+    def cell_order(self, pos_m) -> np.ndarray:
+        """A permutation that sorts particles by cell (stable), for memory locality."""
+        return np.argsort(self.cells(pos_m), kind="stable")

@@ -1,0 +1,148 @@
+"""MPS weight function and differential operator models (seed eqs. 2-5).
+
+All kernels take the compressed neighbour list (ptr, idx) of neighbors.py and
+recompute each pair distance, so a list built with a skin serves every radius.
+Radii are in metres; lambda_m2 is the Laplacian model's lambda in m^2.
+"""
+import numpy as np
+from numba import njit, prange
+
+from mpsfloe.state import DUMMY, FLUID, BODY
+
+
+@njit(cache=True, inline="always")
+def weight(r_m, re_m):
+    """w(r) = re/r - 1 for r < re, else 0 (seed eq. 4)."""
+    if r_m >= re_m or r_m <= 0.0:
+        return 0.0
+    return re_m / r_m - 1.0
+
+
+def lattice_constants(re_over_d: float, dim: int = 2) -> tuple[float, float]:
+    """n0 (eq. 5) and lambda / d^2 (eq. 3) summed over the ideal square lattice.
+
+    lambda = sum_j r_j^2 w(r_j) / sum_j w(r_j); both sums over lattice points j != 0
+    within re. Returns (n0, lambda in units of d^2).
+    """
+    if dim != 2:
+        raise ValueError("mpsfloe is two-dimensional")
+    m = int(np.ceil(re_over_d)) + 1
+    g = np.arange(-m, m + 1, dtype=np.float64)
+    x, y = np.meshgrid(g, g)
+    r = np.hypot(x, y).ravel()
+    r = r[(r > 0) & (r < re_over_d)]
+    w = re_over_d / r - 1.0
+    n0 = float(w.sum())
+    return n0, float((r * r * w).sum() / n0)
+
+
+@njit(parallel=True, cache=True)
+def number_density(pos_m, ptr, idx, re_m):
+    """n_i = sum_{j != i} w(|r_j - r_i|) over every particle, dummies included (eq. 5)."""
+    n = pos_m.shape[0]
+    out = np.zeros(n)
+    for i in prange(n):
+        s = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            dx = pos_m[j, 0] - pos_m[i, 0]
+            dy = pos_m[j, 1] - pos_m[i, 1]
+            s += weight(np.sqrt(dx * dx + dy * dy), re_m)
+        out[i] = s
+    return out
+
+
+@njit(parallel=True, cache=True)
+def laplacian_scalar(pos_m, phi, ptr, idx, re_m, n0, lambda_m2):
+    """<lap phi>_i = 2D / (lambda n0) sum_j (phi_j - phi_i) w_ij (eq. 3), D = 2."""
+    n = pos_m.shape[0]
+    out = np.zeros(n)
+    a = 4.0 / (lambda_m2 * n0)
+    for i in prange(n):
+        s = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            dx = pos_m[j, 0] - pos_m[i, 0]
+            dy = pos_m[j, 1] - pos_m[i, 1]
+            s += (phi[j] - phi[i]) * weight(np.sqrt(dx * dx + dy * dy), re_m)
+        out[i] = a * s
+    return out
+
+
+@njit(parallel=True, cache=True)
+def gradient_scalar(pos_m, phi, phi_ref, ptr, idx, re_m, n0, skip_kind, kind):
+    """<grad phi>_i = D/n0 sum_j (phi_j - phi_ref_i) r_ij w_ij / |r_ij|^2 (eq. 2, with D).
+
+    phi_ref = phi gives the plain model; phi_ref = neighbourhood minimum gives the
+    stable (always repulsive) form of the Koshizuka lab. Neighbours of kind
+    `skip_kind` (dummies, whose pressure is not solved) are left out.
+    """
+    n = pos_m.shape[0]
+    out = np.zeros((n, 2))
+    a = 2.0 / n0
+    for i in prange(n):
+        gx = 0.0
+        gy = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if kind[j] == skip_kind:
+                continue
+            dx = pos_m[j, 0] - pos_m[i, 0]
+            dy = pos_m[j, 1] - pos_m[i, 1]
+            r2 = dx * dx + dy * dy
+            w = weight(np.sqrt(r2), re_m)
+            if w == 0.0:
+                continue
+            f = (phi[j] - phi_ref[i]) * w / r2
+            gx += f * dx
+            gy += f * dy
+        out[i, 0] = a * gx
+        out[i, 1] = a * gy
+    return out
+
+
+@njit(parallel=True, cache=True)
+def neighborhood_minimum(pos_m, phi, ptr, idx, re_m, kind):
+    """min(phi_i, phi_j over non-dummy neighbours within re)."""
+    n = pos_m.shape[0]
+    out = phi.copy()
+    for i in prange(n):
+        m = phi[i]
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if kind[j] == DUMMY:
+                continue
+            dx = pos_m[j, 0] - pos_m[i, 0]
+            dy = pos_m[j, 1] - pos_m[i, 1]
+            if dx * dx + dy * dy < re_m * re_m and phi[j] < m:
+                m = phi[j]
+        out[i] = m
+    return out
+
+
+@njit(parallel=True, cache=True)
+def viscous_gravity_acceleration(pos_m, vel_m_s, kind, ptr, idx, re_m, n0, lambda_m2,
+                                 nu_m2_s, g_x, g_y):
+    """a_i = nu <lap u>_i + g for fluid and body particles (the explicit part of eq. 1).
+
+    Fixed and driven particles get zero: their motion is prescribed.
+    """
+    n = pos_m.shape[0]
+    acc = np.zeros((n, 2))
+    a = 4.0 / (lambda_m2 * n0)
+    for i in prange(n):
+        if kind[i] != FLUID and kind[i] != BODY:
+            continue
+        sx = 0.0
+        sy = 0.0
+        if nu_m2_s > 0.0:
+            for k in range(ptr[i], ptr[i + 1]):
+                j = idx[k]
+                dx = pos_m[j, 0] - pos_m[i, 0]
+                dy = pos_m[j, 1] - pos_m[i, 1]
+                w = weight(np.sqrt(dx * dx + dy * dy), re_m)
+                sx += (vel_m_s[j, 0] - vel_m_s[i, 0]) * w
+                sy += (vel_m_s[j, 1] - vel_m_s[i, 1]) * w
+        acc[i, 0] = nu_m2_s * a * sx + g_x
+        acc[i, 1] = nu_m2_s * a * sy + g_y
+    return acc

@@ -1,0 +1,66 @@
+"""The numerical model of a case: radii, lattice constants and options in SI units."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mpsfloe.config import Case
+from mpsfloe.kernels.operators import lattice_constants
+
+
+@dataclass(frozen=True)
+class Model:
+    spacing_m: float
+    re_nd_m: float          # radius of number density and gradient
+    re_lap_m: float         # radius of the Laplacian (viscosity, PPE)
+    n0_nd: float            # reference number density at re_nd (eq. 5)
+    n0_lap: float           # reference number density at re_lap
+    lambda_lap_m2: float    # lambda of the Laplacian model at re_lap (eq. 3)
+    surface_threshold: float
+    relaxation: float
+    compressibility_1_Pa: float
+    clamp_negative: bool
+    min_pressure_gradient: bool
+    collision: bool
+    collision_distance_m: float
+    restitution: float
+    nu_m2_s: float
+    gravity_m_s2: np.ndarray
+    fluid_density_kg_m3: float
+    solver_method: str
+    solver_rtol: float
+    solver_max_iterations: int
+    neighbor_skin_m: float
+
+    @classmethod
+    def from_case(cls, case: Case) -> "Model":
+        d = case.particles.spacing_m
+        m = case.mps
+        n0_nd, _ = lattice_constants(m.radius_number_density_d)
+        n0_lap, lam = lattice_constants(m.radius_laplacian_d)
+        return cls(
+            spacing_m=d,
+            re_nd_m=m.radius_number_density_d * d,
+            re_lap_m=m.radius_laplacian_d * d,
+            n0_nd=n0_nd, n0_lap=n0_lap, lambda_lap_m2=lam * d * d,
+            surface_threshold=m.surface_threshold,
+            relaxation=m.pressure_relaxation,
+            compressibility_1_Pa=m.compressibility_1_Pa,
+            clamp_negative=m.negative_pressure == "clamp",
+            min_pressure_gradient=m.gradient == "min_pressure",
+            collision=m.collision == "standard",
+            collision_distance_m=m.collision_distance_d * d,
+            restitution=m.restitution,
+            nu_m2_s=case.fluid.kinematic_viscosity_m2_s,
+            gravity_m_s2=np.array([0.0, -case.fluid.gravity_m_s2]),
+            fluid_density_kg_m3=case.fluid.density_kg_m3,
+            solver_method=case.solver.method,
+            solver_rtol=case.solver.relative_tolerance,
+            solver_max_iterations=case.solver.max_iterations,
+            neighbor_skin_m=0.6 * d,
+        )
+
+    @property
+    def list_radius_m(self) -> float:
+        return self.re_lap_m + self.neighbor_skin_m

@@ -1,0 +1,1 @@
+"""Run outputs: VTU/PVD snapshots for ParaView, JSON summary, CSV series."""

@@ -1,0 +1,278 @@
+"""Free-surface detection, the pressure Poisson equation (PPE) and its solution.
+
+The PPE of the reference code (Koshizuka & Oka 1996; the Koshizuka lab's MPS code),
+for every particle i whose pressure is solved (not a dummy, not on the surface):
+
+    sum_j c_ij (p_i - p_j) + (kappa / dt^2) p_i = gamma (n*_i - n0) / (n0 dt^2)
+
+with c_ij = 2D / (lambda n0) w(r_ij) / rho_ij (the Laplacian model, eq. 3, with the
+pair density rho_ij = (rho_i + rho_j)/2 so the matrix stays symmetric when floating
+bodies are lighter than water), gamma the source relaxation coefficient and kappa a
+small compressibility. Surface particles are Dirichlet p = 0: they add to the
+diagonal of their neighbours' rows but are not unknowns. Dummies are left out.
+The matrix is symmetric positive definite, so it is solved by preconditioned CG.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numba import njit, prange
+
+from mpsfloe.kernels.operators import weight
+from mpsfloe.kernels.sparse import csr_matvec, jacobi_sweep, residual
+from mpsfloe.state import DUMMY
+
+
+class PressureSolveError(RuntimeError):
+    """The pressure solve did not converge within its iteration limit."""
+
+
+def surface_flags(number_density, kind, n0: float, beta: float) -> np.ndarray:
+    """True where n*_i < beta n0 (free surface, Dirichlet p = 0); dummies are never surface."""
+    return (number_density < beta * n0) & (kind != DUMMY)
+
+
+@njit(parallel=True, cache=True)
+def _row_counts(pos_m, unknown, surface, ptr, idx, re_m):
+    n = pos_m.shape[0]
+    counts = np.zeros(n, np.int64)
+    for i in prange(n):
+        if unknown[i] < 0:
+            continue
+        c = 1
+        if not surface[i]:
+            for k in range(ptr[i], ptr[i + 1]):
+                j = idx[k]
+                if unknown[j] < 0 or surface[j]:
+                    continue
+                dx = pos_m[j, 0] - pos_m[i, 0]
+                dy = pos_m[j, 1] - pos_m[i, 1]
+                if dx * dx + dy * dy < re_m * re_m:
+                    c += 1
+        counts[i] = c
+    return counts
+
+
+@njit(parallel=True, cache=True)
+def _fill_rows(pos_m, density, kind, unknown, surface, ptr, idx, re_m, a, diag_extra,
+               row_ptr, cols, vals):
+    n = pos_m.shape[0]
+    for i in prange(n):
+        u = unknown[i]
+        if u < 0:
+            continue
+        c = row_ptr[u]
+        diag_pos = -1
+        diag = diag_extra
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if kind[j] == DUMMY:
+                continue
+            dx = pos_m[j, 0] - pos_m[i, 0]
+            dy = pos_m[j, 1] - pos_m[i, 1]
+            w = weight(np.sqrt(dx * dx + dy * dy), re_m)
+            if w == 0.0:
+                continue
+            cij = a * w * 2.0 / (density[i] + density[j])
+            diag += cij
+            if not surface[i] and not surface[j]:
+                if diag_pos < 0 and unknown[j] > u:
+                    diag_pos = c
+                    c += 1
+                cols[c] = unknown[j]
+                vals[c] = -cij
+                c += 1
+        if diag_pos < 0:
+            diag_pos = c
+        cols[diag_pos] = u
+        vals[diag_pos] = diag
+
+
+def assemble_ppe(pos_m, density_kg_m3, kind, surface, number_density, ptr, idx,
+                 re_m: float, n0_nd: float, n0_lap: float, lambda_m2: float, dt_s: float,
+                 relaxation: float, compressibility_1_Pa: float):
+    """Build the PPE (module docstring) straight into CSR.
+
+    Every non-dummy particle has a row, so the system keeps its size and ordering
+    from step to step (a preconditioner can serve several steps). A surface
+    particle's row is its diagonal alone with a zero right-hand side (p = 0), and
+    its column is left out of the other rows, so the matrix stays symmetric.
+    Returns (A, b, unknown), unknown[i] the row of particle i or -1 for a dummy.
+    n0_nd is the number-density n0 (re = 2.1 d); n0_lap, lambda_m2 belong to the
+    Laplacian radius re_m.
+    """
+    solved = kind != DUMMY
+    unknown = np.full(kind.shape[0], -1, np.int64)
+    nu = int(solved.sum())
+    unknown[solved] = np.arange(nu)
+    counts = _row_counts(pos_m, unknown, surface, ptr, idx, re_m)[solved]
+    row_ptr = np.zeros(nu + 1, np.int64)
+    np.cumsum(counts, out=row_ptr[1:])
+    cols = np.empty(row_ptr[-1], np.int64)
+    vals = np.empty(row_ptr[-1])
+    a = 4.0 / (lambda_m2 * n0_lap)
+    _fill_rows(pos_m, density_kg_m3, kind, unknown, surface, ptr, idx, re_m, a,
+               compressibility_1_Pa / dt_s ** 2, row_ptr, cols, vals)
+    A = sp.csr_matrix((vals, cols.astype(np.int32), row_ptr.astype(np.int32)), shape=(nu, nu))
+    A.has_sorted_indices = True
+    inner = ~surface[solved]
+    b = np.where(inner, relaxation * (number_density[solved] - n0_nd) / (n0_nd * dt_s ** 2), 0.0)
+    return A, b, unknown
+
+
+@dataclass
+class SolveResult:
+    pressure: np.ndarray
+    iterations: int
+    residual: float
+
+
+class _Csr:
+    """A CSR matrix as plain arrays for the numba kernels."""
+
+    def __init__(self, M):
+        M = sp.csr_matrix(M)
+        M.sort_indices()
+        self.indptr = M.indptr.astype(np.int32)  # int32: less memory traffic than int64
+        self.indices = M.indices.astype(np.int32)
+        self.data = M.data.astype(np.float64)
+        self.shape = M.shape
+
+    def matvec(self, x):
+        out = np.empty(self.shape[0])
+        csr_matvec(self.indptr, self.indices, self.data, x, out)
+        return out
+
+
+class AMGPreconditioner:
+    """A symmetric V-cycle on a smoothed-aggregation hierarchy (pyamg), run by numba.
+
+    The hierarchy is built from one matrix and may precondition the matrices of
+    the next steps (same size and ordering): CG stays exact, it only needs a few
+    more iterations as the particles drift from the configuration it was built on.
+    Smoothing is damped Jacobi (omega = 2/3, `sweeps` before and after), parallel
+    and symmetric, so the cycle is a valid CG preconditioner.
+    """
+
+    omega = 2.0 / 3.0
+
+    def __init__(self, A, sweeps: int = 1):
+        import pyamg
+        ml = pyamg.smoothed_aggregation_solver(A, symmetry="symmetric", max_coarse=400,
+                                               improve_candidates=None)
+        self.size = A.shape[0]
+        self.sweeps = sweeps
+        self.A = [_Csr(lv.A) for lv in ml.levels]
+        self.P = [_Csr(lv.P) for lv in ml.levels[:-1]]
+        self.R = [_Csr(lv.P.T) for lv in ml.levels[:-1]]
+        self.inv_diag = [1.0 / lv.A.diagonal() for lv in ml.levels]
+        self.coarse_inv = np.linalg.pinv(ml.levels[-1].A.toarray())
+        self.levels = len(ml.levels)
+
+    def _cycle(self, level: int, b):
+        if level == self.levels - 1:
+            return self.coarse_inv @ b
+        A, D = self.A[level], self.inv_diag[level]
+        x = self.omega * D * b
+        tmp = np.empty_like(b)
+        for _ in range(self.sweeps - 1):
+            jacobi_sweep(A.indptr, A.indices, A.data, D, self.omega, b, x, tmp)
+            x, tmp = tmp, x
+        r = np.empty_like(b)
+        residual(A.indptr, A.indices, A.data, b, x, r)
+        x += self.P[level].matvec(self._cycle(level + 1, self.R[level].matvec(r)))
+        for _ in range(self.sweeps):
+            jacobi_sweep(A.indptr, A.indices, A.data, D, self.omega, b, x, tmp)
+            x, tmp = tmp, x
+        return x
+
+    def __call__(self, r):
+        return self._cycle(0, r)
+
+
+def pcg(A: _Csr, b, x0, precondition, rtol: float, max_iterations: int):
+    """Preconditioned conjugate gradients to ||b - A x|| <= rtol ||b||.
+
+    Returns (x, iterations, relative residual, converged)."""
+    nb = float(np.linalg.norm(b))
+    x = x0.copy()
+    r = np.empty_like(b)
+    residual(A.indptr, A.indices, A.data, b, x, r)
+    target = rtol * nb
+    rn = float(np.linalg.norm(r))
+    if rn <= target:
+        return x, 0, rn / nb, True
+    z = precondition(r)
+    p = z.copy()
+    rz = float(r @ z)
+    Ap = np.empty_like(b)
+    for k in range(1, max_iterations + 1):
+        csr_matvec(A.indptr, A.indices, A.data, p, Ap)
+        alpha = rz / float(p @ Ap)
+        x += alpha * p
+        r -= alpha * Ap
+        rn = float(np.linalg.norm(r))
+        if rn <= target:
+            return x, k, rn / nb, True
+        z = precondition(r)
+        rz_new = float(r @ z)
+        p *= rz_new / rz
+        p += z
+        rz = rz_new
+    return x, max_iterations, rn / nb, False
+
+
+class PressureSolver:
+    """Solves the PPE each step; keeps the AMG hierarchy until `invalidate()`.
+
+    method: "cg_amg" (CG with the reused V-cycle above), "cg_jacobi" (CG with
+    diagonal scaling) or "direct" (sparse LU). The hierarchy is rebuilt when the
+    system changes size or ordering (the caller invalidates it after re-sorting
+    particles), or when CG needs more than `rebuild_factor` times the iterations it
+    took right after the last build.
+    """
+
+    def __init__(self, method: str, rtol: float, max_iterations: int, rebuild_factor: float = 2.0):
+        if method not in ("cg_amg", "cg_jacobi", "direct"):
+            raise ValueError(f"unknown solver method {method!r}")
+        self.method = method
+        self.rtol = rtol
+        self.max_iterations = max_iterations
+        self.rebuild_factor = rebuild_factor
+        self.preconditioner = None
+        self.fresh_iterations = 0
+        self.builds = 0
+
+    def invalidate(self) -> None:
+        self.preconditioner = None
+
+    def solve(self, A, b, x0) -> SolveResult:
+        """Solve A p = b from the warm start x0; raise PressureSolveError if it fails."""
+        nb = float(np.linalg.norm(b))
+        if A.shape[0] == 0 or nb == 0.0:
+            return SolveResult(np.zeros(A.shape[0]), 0, 0.0)
+        if self.method == "direct":
+            x = spla.spsolve(A.tocsc(), b, permc_spec="MMD_AT_PLUS_A")
+            return SolveResult(x, 1, float(np.linalg.norm(b - A @ x) / nb))
+        Ac = _Csr(A)
+        if self.method == "cg_jacobi":
+            inv_diag = 1.0 / A.diagonal()
+            x, it, res, ok = pcg(Ac, b, x0, lambda r: inv_diag * r, self.rtol, self.max_iterations)
+        else:
+            fresh = self.preconditioner is None or self.preconditioner.size != A.shape[0]
+            if fresh:
+                self.preconditioner = AMGPreconditioner(A)
+                self.builds += 1
+            x, it, res, ok = pcg(Ac, b, x0, self.preconditioner, self.rtol, self.max_iterations)
+            if fresh:
+                self.fresh_iterations = it
+            elif it > self.rebuild_factor * max(self.fresh_iterations, 5):
+                self.invalidate()
+        if not ok:
+            raise PressureSolveError(
+                f"pressure solve ({self.method}) did not converge in {self.max_iterations} "
+                f"iterations (relative residual {res:.2e} > {self.rtol:.1e})")
+        return SolveResult(x, it, res)
