@@ -70,6 +70,8 @@ class MPSCfg(Strict):
     radius_number_density_d: Annotated[float, Field(gt=1, le=6, allow_inf_nan=False)] = 2.1
     radius_laplacian_d: Annotated[float, Field(gt=1, le=6, allow_inf_nan=False)] = 3.1
     surface_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.97
+    source_term: Literal["density", "mixed"] = "density"
+    wall_pressure: Literal["hydrostatic", "reference"] = "hydrostatic"
     pressure_relaxation: Annotated[float, Field(gt=0, le=1)] = 0.2
     compressibility_1_Pa: Annotated[float, Field(ge=0, le=1e-6)] = 0.45e-9
     negative_pressure: Literal["clamp", "keep"] = "clamp"

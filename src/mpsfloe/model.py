@@ -18,6 +18,8 @@ class Model:
     n0_lap: float           # reference number density at re_lap
     lambda_lap_m2: float    # lambda of the Laplacian model at re_lap (eq. 3)
     surface_threshold: float
+    mixed_source: bool
+    hydrostatic_dummies: bool
     relaxation: float
     compressibility_1_Pa: float
     clamp_negative: bool
@@ -45,6 +47,8 @@ class Model:
             re_lap_m=m.radius_laplacian_d * d,
             n0_nd=n0_nd, n0_lap=n0_lap, lambda_lap_m2=lam * d * d,
             surface_threshold=m.surface_threshold,
+            mixed_source=m.source_term == "mixed",
+            hydrostatic_dummies=m.wall_pressure == "hydrostatic",
             relaxation=m.pressure_relaxation,
             compressibility_1_Pa=m.compressibility_1_Pa,
             clamp_negative=m.negative_pressure == "clamp",

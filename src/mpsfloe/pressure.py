@@ -3,13 +3,26 @@
 The PPE of the reference code (Koshizuka & Oka 1996; the Koshizuka lab's MPS code),
 for every particle i whose pressure is solved (not a dummy, not on the surface):
 
-    sum_j c_ij (p_i - p_j) + (kappa / dt^2) p_i = gamma (n*_i - n0) / (n0 dt^2)
+    sum_j c_ij (p_i - p_j) + (kappa / dt^2) p_i = gamma (n*_i - n0) / (n0 dt^2)   ("density")
+
+or, with the mixed source term of Tanaka & Masunaga (2010, J. Comput. Phys. 229),
+
+    ... = gamma (n*_i - n0) / (n0 dt^2) - <div u*>_i / dt                         ("mixed")
 
 with c_ij = 2D / (lambda n0) w(r_ij) / rho_ij (the Laplacian model, eq. 3, with the
 pair density rho_ij = (rho_i + rho_j)/2 so the matrix stays symmetric when floating
 bodies are lighter than water), gamma the source relaxation coefficient and kappa a
 small compressibility. Surface particles are Dirichlet p = 0: they add to the
-diagonal of their neighbours' rows but are not unknowns. Dummies are left out.
+diagonal of their neighbours' rows but are not unknowns.
+
+Dummies are not unknowns. The reference code leaves them out of the wall rows'
+equations, which imposes dp/dn = 0 at a wall; a fluid at rest needs
+dp/dn = rho g . n, so its walls end up under-pressured (measured: a whole row of
+rho g d too low) and suck the fluid near them into a churning ring.
+By default (mps.wall_pressure = "hydrostatic") a dummy j in row i instead takes
+the hydrostatic extrapolation p_j = p_i + rho g (y_i - y_j); the p_i parts cancel
+and the rest, sum_j c_ij rho g (y_i - y_j), moves to the right-hand side, so the
+matrix stays symmetric. "reference" keeps the reference code's treatment.
 The matrix is symmetric positive definite, so it is solved by preconditioned CG.
 """
 from __future__ import annotations
@@ -58,7 +71,7 @@ def _row_counts(pos_m, unknown, surface, ptr, idx, re_m):
 
 @njit(parallel=True, cache=True)
 def _fill_rows(pos_m, density, kind, unknown, surface, ptr, idx, re_m, a, diag_extra,
-               row_ptr, cols, vals):
+               gravity_m_s2, hydrostatic_dummies, row_ptr, cols, vals, wall_source):
     n = pos_m.shape[0]
     for i in prange(n):
         u = unknown[i]
@@ -67,14 +80,18 @@ def _fill_rows(pos_m, density, kind, unknown, surface, ptr, idx, re_m, a, diag_e
         c = row_ptr[u]
         diag_pos = -1
         diag = diag_extra
+        extra = 0.0
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
-            if kind[j] == DUMMY:
-                continue
             dx = pos_m[j, 0] - pos_m[i, 0]
             dy = pos_m[j, 1] - pos_m[i, 1]
             w = weight(np.sqrt(dx * dx + dy * dy), re_m)
             if w == 0.0:
+                continue
+            if kind[j] == DUMMY:
+                # p_j = p_i + rho g (y_i - y_j): the p_i terms cancel, the rest is known
+                if hydrostatic_dummies:
+                    extra -= a * w * gravity_m_s2 * dy
                 continue
             cij = a * w * 2.0 / (density[i] + density[j])
             diag += cij
@@ -89,17 +106,22 @@ def _fill_rows(pos_m, density, kind, unknown, surface, ptr, idx, re_m, a, diag_e
             diag_pos = c
         cols[diag_pos] = u
         vals[diag_pos] = diag
+        wall_source[u] = extra
 
 
 def assemble_ppe(pos_m, density_kg_m3, kind, surface, number_density, ptr, idx,
                  re_m: float, n0_nd: float, n0_lap: float, lambda_m2: float, dt_s: float,
-                 relaxation: float, compressibility_1_Pa: float):
+                 relaxation: float, compressibility_1_Pa: float, gravity_m_s2: float,
+                 hydrostatic_dummies: bool, divergence_1_s=None):
     """Build the PPE (module docstring) straight into CSR.
 
     Every non-dummy particle has a row, so the system keeps its size and ordering
     from step to step (a preconditioner can serve several steps). A surface
     particle's row is its diagonal alone with a zero right-hand side (p = 0), and
     its column is left out of the other rows, so the matrix stays symmetric.
+    divergence_1_s, if given, is <div u*> for the mixed source term (module docstring).
+    hydrostatic_dummies: dummy neighbours of a wall row take p_i + rho g (y_i - y_j)
+    (module docstring); otherwise they are left out as in the reference code.
     Returns (A, b, unknown), unknown[i] the row of particle i or -1 for a dummy.
     n0_nd is the number-density n0 (re = 2.1 d); n0_lap, lambda_m2 belong to the
     Laplacian radius re_m.
@@ -114,12 +136,17 @@ def assemble_ppe(pos_m, density_kg_m3, kind, surface, number_density, ptr, idx,
     cols = np.empty(row_ptr[-1], np.int64)
     vals = np.empty(row_ptr[-1])
     a = 4.0 / (lambda_m2 * n0_lap)
+    wall_source = np.zeros(nu)
     _fill_rows(pos_m, density_kg_m3, kind, unknown, surface, ptr, idx, re_m, a,
-               compressibility_1_Pa / dt_s ** 2, row_ptr, cols, vals)
+               compressibility_1_Pa / dt_s ** 2, gravity_m_s2, hydrostatic_dummies,
+               row_ptr, cols, vals, wall_source)
     A = sp.csr_matrix((vals, cols.astype(np.int32), row_ptr.astype(np.int32)), shape=(nu, nu))
     A.has_sorted_indices = True
     inner = ~surface[solved]
-    b = np.where(inner, relaxation * (number_density[solved] - n0_nd) / (n0_nd * dt_s ** 2), 0.0)
+    source = relaxation * (number_density[solved] - n0_nd) / (n0_nd * dt_s ** 2)
+    if divergence_1_s is not None:
+        source -= divergence_1_s[solved] / dt_s
+    b = np.where(inner, source + wall_source, 0.0)
     return A, b, unknown
 
 

@@ -3,7 +3,7 @@
     1. explicit predictor: u* = u + dt (nu lap u + g),  r* = r + dt u*      (eq. 1)
     2. collision of close pairs (reference code of the Koshizuka lab)
     3. number density n* at r*, free surface where n* < beta n0            (eq. 5)
-    4. pressure Poisson equation in n*, solved implicitly                   (eq. 3)
+    4. pressure Poisson equation in n* (and div u*), solved implicitly      (eq. 3)
     5. correction: u = u* - dt grad p / rho,  r = r* - dt^2 grad p / rho    (eq. 2)
     6. rigid-body projection of every floating body                        (eqs. 6-10)
 """
@@ -16,8 +16,8 @@ import numpy as np
 
 from mpsfloe.kernels.collision import collide
 from mpsfloe.kernels.neighbors import NeighborList
-from mpsfloe.kernels.operators import (gradient_scalar, neighborhood_minimum, number_density,
-                                       viscous_gravity_acceleration)
+from mpsfloe.kernels.operators import (divergence_vector, gradient_scalar, neighborhood_minimum,
+                                       number_density, viscous_gravity_acceleration)
 from mpsfloe.model import Model
 from mpsfloe.pressure import PressureSolver, assemble_ppe, surface_flags
 from mpsfloe.state import BODY, DUMMY, FLUID, Particles
@@ -81,11 +81,14 @@ def advance(s: Particles, model: Model, nlist: NeighborList, solver: PressureSol
     surface = surface_flags(s.number_density, s.kind, model.n0_nd, model.surface_threshold)
     timer.lap("kernels")
 
-    # 4. pressure Poisson equation
+    # 4. pressure Poisson equation (source: number density, optionally mixed with div u*)
+    div_u = (divergence_vector(s.pos_m, s.vel_m_s, nlist.ptr, nlist.idx, model.re_nd_m,
+                               model.n0_nd, s.kind, DUMMY) if model.mixed_source else None)
     A, b, unknown = assemble_ppe(s.pos_m, s.density_kg_m3, s.kind, surface, s.number_density,
                                  nlist.ptr, nlist.idx, model.re_lap_m, model.n0_nd,
                                  model.n0_lap, model.lambda_lap_m2, dt_s, model.relaxation,
-                                 model.compressibility_1_Pa)
+                                 model.compressibility_1_Pa, -model.gravity_m_s2[1],
+                                 model.hydrostatic_dummies, div_u)
     solved = unknown >= 0
     timer.lap("assembly")
     result = solver.solve(A, b, s.pressure_Pa[solved])

@@ -146,3 +146,28 @@ def viscous_gravity_acceleration(pos_m, vel_m_s, kind, ptr, idx, re_m, n0, lambd
         acc[i, 0] = nu_m2_s * a * sx + g_x
         acc[i, 1] = nu_m2_s * a * sy + g_y
     return acc
+
+
+@njit(parallel=True, cache=True)
+def divergence_vector(pos_m, vel_m_s, ptr, idx, re_m, n0, kind, skip_kind):
+    """<div u>_i = D/n0 sum_j (u_j - u_i) . r_ij w_ij / |r_ij|^2 (the MPS divergence model)."""
+    n = pos_m.shape[0]
+    out = np.zeros(n)
+    a = 2.0 / n0
+    for i in prange(n):
+        if kind[i] == skip_kind:
+            continue
+        s = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if kind[j] == skip_kind:
+                continue
+            dx = pos_m[j, 0] - pos_m[i, 0]
+            dy = pos_m[j, 1] - pos_m[i, 1]
+            r2 = dx * dx + dy * dy
+            w = weight(np.sqrt(r2), re_m)
+            if w == 0.0:
+                continue
+            s += ((vel_m_s[j, 0] - vel_m_s[i, 0]) * dx + (vel_m_s[j, 1] - vel_m_s[i, 1]) * dy) * w / r2
+        out[i] = a * s
+    return out
