@@ -1,4 +1,4 @@
-"""The command line: mpsfloe run | cases | check.
+"""The command line: mpsfloe run | cases | check | validate.
 
 Exit status: 0 success, 2 bad input (case file or arguments), 3 the run failed.
 """
@@ -35,6 +35,8 @@ def _parser() -> argparse.ArgumentParser:
     check = sub.add_parser("check", help="validate a case and report its particle counts, without running")
     check.add_argument("case")
     check.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
+    val = sub.add_parser("validate", help="run the validation cases and write plots and results.json")
+    val.add_argument("--out", type=Path, default=Path("docs/img"), help="folder for the plots (default docs/img)")
     return p
 
 
@@ -72,6 +74,14 @@ def _build(case, builder):
         raise CaseError(f"case '{case.case.name}': {exc}") from None
 
 
+def cmd_validate(args) -> int:
+    import json
+    from mpsfloe.validation import validate_all
+    summary = validate_all(args.out)
+    print(json.dumps(summary, indent=1))
+    return 0
+
+
 def cmd_run(args) -> int:
     from mpsfloe.simulation import RunError, Simulation, prepare_run_dir
     case = _load(args.case, args.set, args.end_time)
@@ -105,6 +115,8 @@ def main(argv=None) -> int:
             return cmd_cases()
         if args.command == "check":
             return cmd_check(args)
+        if args.command == "validate":
+            return cmd_validate(args)
         return cmd_run(args)
     except CaseError as exc:
         print(f"mpsfloe: error: {exc}", file=sys.stderr)

@@ -1,0 +1,196 @@
+"""Validation runs against known answers, shared by the tests and `mpsfloe validate`.
+
+- hydrostatic tank: pressure against rho g (H - y), surface level, spurious speed;
+- dam break: surge front against Martin & Moyce (1952).
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from mpsfloe.config import load_case
+from mpsfloe.simulation import Simulation
+from mpsfloe.state import FLUID, WALL
+
+
+REFERENCE_DIR = Path(__file__).parent / "data"
+
+
+def martin_moyce() -> np.ndarray:
+    """Martin & Moyce (1952) surge front, rows of (T, Z/L) (a copy of ../shared/data)."""
+    text = (REFERENCE_DIR / "martin_moyce_1952_front.csv").read_text()
+    rows = [line for line in text.splitlines() if line and not line.startswith("#")]
+    return np.array([[float(v) for v in line.split(",")] for line in rows[1:]])
+
+
+@dataclass
+class HydrostaticResult:
+    spacing_m: float
+    depth_m: float
+    times_s: list = field(default_factory=list)
+    max_speed_m_s: list = field(default_factory=list)
+    rms_speed_m_s: list = field(default_factory=list)
+    surface_m: list = field(default_factory=list)       # mean height of the top particle row + d/2
+    bin_centres_m: list = field(default_factory=list)
+    pressure_Pa: list = field(default_factory=list)     # time-averaged over the second half
+    exact_Pa: list = field(default_factory=list)
+    bottom_wall_Pa: float = 0.0                          # time-averaged first wall row below the bed
+    bottom_exact_Pa: float = 0.0
+    crossed_wall: int = 0
+    particle_count_changed: bool = False
+
+
+def run_hydrostatic(spacing_m: float = 0.01, end_time_s: float = 1.0, overrides=()) -> HydrostaticResult:
+    """Run the built-in `hydrostatic` case and measure it (averages over t > end/2)."""
+    case, _ = load_case("hydrostatic", [f"particles.spacing_m={spacing_m}",
+                                        f"time.end_time_s={end_time_s}", *overrides])
+    sim = Simulation(case)
+    d = spacing_m
+    region = case.fluid_regions[0]
+    H, x0, x1 = region.y_max_m, region.x_min_m, region.x_max_m
+    width_rows = int(round((x1 - x0) / d))
+    res = HydrostaticResult(spacing_m=d, depth_m=H)
+    n_start = sim.particles.count
+    bins = np.arange(0.0, H + 0.5 * d, 3 * d)
+    psum = np.zeros(len(bins) - 1)
+    pcnt = np.zeros(len(bins) - 1)
+    bottom = []
+    rho_g = case.fluid.density_kg_m3 * case.fluid.gravity_m_s2
+    with threadpool_limits(limits=1, user_api="blas"):
+        while sim.time_s < end_time_s - 1e-12:
+            sim.step()
+            s = sim.particles
+            f = s.kind == FLUID
+            speed = np.hypot(*s.vel_m_s[f].T)
+            y = s.pos_m[f, 1]
+            res.times_s.append(sim.time_s)
+            res.max_speed_m_s.append(float(speed.max()))
+            res.rms_speed_m_s.append(float(np.sqrt((speed ** 2).mean())))
+            res.surface_m.append(float(np.sort(y)[-width_rows:].mean() + d / 2))
+            x = s.pos_m[f, 0]
+            res.crossed_wall += int(((x < x0) | (x > x1) | (y < 0.0)).sum())
+            if sim.time_s > end_time_s / 2:
+                k = np.digitize(y, bins) - 1
+                ok = (k >= 0) & (k < len(psum))
+                np.add.at(psum, k[ok], s.pressure_Pa[f][ok])
+                np.add.at(pcnt, k[ok], 1)
+                row = (s.kind == WALL) & (s.pos_m[:, 1] < 0) & (s.pos_m[:, 1] > -d) \
+                    & (s.pos_m[:, 0] > x0 + 5 * d) & (s.pos_m[:, 0] < x1 - 5 * d)
+                bottom.append(s.pressure_Pa[row].mean())
+    centres = 0.5 * (bins[1:] + bins[:-1])
+    res.bin_centres_m = centres.tolist()
+    res.pressure_Pa = (psum / np.maximum(pcnt, 1)).tolist()
+    res.exact_Pa = (rho_g * (H - centres)).tolist()
+    res.bottom_wall_Pa = float(np.mean(bottom))
+    res.bottom_exact_Pa = rho_g * (H + d / 2)
+    res.particle_count_changed = sim.particles.count != n_start
+    return res
+
+
+@dataclass
+class DamBreakResult:
+    spacing_m: float
+    column_width_m: float
+    T: list = field(default_factory=list)          # t sqrt(2 g / L)
+    Z_over_L: list = field(default_factory=list)   # front from the back wall
+    particles: int = 0
+    steps: int = 0
+    wall_s: float = 0.0
+
+
+def run_dam_break(spacing_m: float = 0.01, T_end: float = 3.2, tank_length_m: float = 2.0,
+                  overrides=()) -> DamBreakResult:
+    """The built-in dam break in a tank long enough that the front is free up to T_end."""
+    import time
+    case, _ = load_case("dam_break", [f"particles.spacing_m={spacing_m}",
+                                      f"domain.x_max_m={tank_length_m}", f"solids.0.x_max_m={tank_length_m}",
+                                      *overrides])
+    L = case.fluid_regions[0].x_max_m - case.fluid_regions[0].x_min_m
+    scale = np.sqrt(2 * case.fluid.gravity_m_s2 / L)
+    sim = Simulation(case, end_time_s=T_end / scale)
+    res = DamBreakResult(spacing_m=spacing_m, column_width_m=L, particles=sim.particles.count)
+    t0 = time.perf_counter()
+    with threadpool_limits(limits=1, user_api="blas"):
+        while sim.time_s < sim.end_time_s - 1e-12:
+            sim.step()
+            f = sim.particles.kind == FLUID
+            res.T.append(sim.time_s * scale)
+            res.Z_over_L.append(float((sim.particles.pos_m[f, 0].max() + spacing_m / 2) / L))
+    res.steps = sim.steps
+    res.wall_s = time.perf_counter() - t0
+    return res
+
+
+def front_errors(res: DamBreakResult, reference: np.ndarray) -> np.ndarray:
+    """Relative error of the simulated front at each reference time: (Z_sim - Z_ref) / Z_ref."""
+    z = np.interp(reference[:, 0], res.T, res.Z_over_L)
+    return (z - reference[:, 1]) / reference[:, 1]
+
+
+def plot_dam_break(results: list[DamBreakResult], reference: np.ndarray, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    ax.plot(reference[:, 0], reference[:, 1], "ko", label="Martin & Moyce (1952)")
+    ax.fill_between(reference[:, 0], 0.85 * reference[:, 1], 1.15 * reference[:, 1], color="0.9",
+                    label="±15 %")
+    for r in results:
+        ax.plot(r.T, r.Z_over_L, label=f"mpsfloe, L/d = {r.column_width_m / r.spacing_m:.0f}")
+    ax.set_xlabel("T = t sqrt(2g/L)")
+    ax.set_ylabel("Z / L")
+    ax.set_xlim(0, 3.2)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_hydrostatic(res: HydrostaticResult, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4))
+    a.plot(res.exact_Pa, res.bin_centres_m, "k-", label="rho g (H - y)")
+    a.plot(res.pressure_Pa, res.bin_centres_m, "o", label="mpsfloe (time average)")
+    a.set_xlabel("pressure (Pa)")
+    a.set_ylabel("y (m)")
+    a.legend()
+    a.grid(alpha=0.3)
+    b.plot(res.times_s, res.max_speed_m_s, label="largest speed")
+    b.plot(res.times_s, res.rms_speed_m_s, label="rms speed")
+    b.set_xlabel("t (s)")
+    b.set_ylabel("m/s")
+    b.legend()
+    b.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def validate_all(out_dir: Path) -> dict:
+    """Run every validation at its documented resolution; write plots and results.json."""
+    reference = martin_moyce()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    hydro = run_hydrostatic(0.01, 2.0)
+    plot_hydrostatic(hydro, out_dir / "hydrostatic.png")
+    dams = [run_dam_break(d) for d in (0.01, 0.005)]
+    plot_dam_break(dams, reference, out_dir / "dam_break_front.png")
+    summary = {
+        "hydrostatic": {k: v for k, v in asdict(hydro).items() if not isinstance(v, list)}
+        | {"pressure_rel_error": ((np.array(hydro.pressure_Pa) - hydro.exact_Pa) / hydro.exact_Pa).tolist(),
+           "bin_centres_m": hydro.bin_centres_m, "max_speed_m_s": max(hydro.max_speed_m_s),
+           "final_rms_speed_m_s": hydro.rms_speed_m_s[-1]},
+        "dam_break": [{"spacing_m": r.spacing_m, "L_over_d": r.column_width_m / r.spacing_m,
+                       "particles": r.particles, "steps": r.steps, "wall_s": r.wall_s,
+                       "T_ref": reference[:, 0].tolist(),
+                       "rel_error": front_errors(r, reference).tolist()} for r in dams],
+    }
+    (out_dir / "results.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary

@@ -1,0 +1,110 @@
+"""Case files: validation messages, overrides, and the CLI's exit status."""
+import subprocess
+import sys
+
+import pytest
+
+from mpsfloe.config import CaseError, builtin_cases, load_case, validate_case
+import tomllib
+
+
+def _dam_break_dict():
+    return tomllib.loads(builtin_cases()["dam_break"].read_text())
+
+
+@pytest.mark.parametrize("name", sorted(builtin_cases()))
+def test_builtin_cases_validate(name):
+    case, _ = load_case(name)
+    assert case.case.name == name
+
+
+def _error(data):
+    with pytest.raises(CaseError) as exc:
+        validate_case(data, "bad.toml")
+    return str(exc.value)
+
+
+def test_unknown_key_is_named():
+    data = _dam_break_dict()
+    data["particles"]["spacing_mm"] = 3
+    msg = _error(data)
+    assert "bad.toml" in msg and "particles.spacing_mm" in msg and "unknown key" in msg
+
+
+def test_negative_spacing_is_named():
+    data = _dam_break_dict()
+    data["particles"]["spacing_m"] = -0.01
+    msg = _error(data)
+    assert "particles.spacing_m" in msg and "greater than 0" in msg
+
+
+def test_missing_section_is_named():
+    data = _dam_break_dict()
+    del data["time"]
+    assert "'time' section is missing" in _error(data)
+
+
+@pytest.mark.parametrize("path, value, fragment", [
+    (("mps", "surface_threshold"), 1.2, "mps.surface_threshold"),
+    (("mps", "radius_laplacian_d"), 0.9, "mps.radius_laplacian_d"),
+    (("fluid", "density_kg_m3"), 0.0, "fluid.density_kg_m3"),
+    (("time", "end_time_s"), -1.0, "time.end_time_s"),
+    (("mps", "gradient"), "fancy", "mps.gradient"),
+])
+def test_ranges_checked(path, value, fragment):
+    data = _dam_break_dict()
+    data[path[0]][path[1]] = value
+    assert fragment in _error(data)
+
+
+def test_region_outside_domain():
+    data = _dam_break_dict()
+    data["fluid_regions"][0]["x_max_m"] = 5.0
+    assert "outside the domain" in _error(data)
+
+
+def test_override_sets_nested_and_list_keys():
+    case, _ = load_case("dam_break", ["particles.spacing_m=0.02", "fluid_regions.0.x_max_m=0.3"])
+    assert case.particles.spacing_m == 0.02
+    assert case.fluid_regions[0].x_max_m == 0.3
+
+
+def test_overlapping_solids_are_reported():
+    from mpsfloe.geometry import build_geometry
+    case, _ = load_case("dam_break", ['solids=[{type="tank",x_min_m=0.0,x_max_m=1.0,y_min_m=0.0,y_max_m=0.6},'
+                                      '{type="rectangle",name="block",x_min_m=-0.02,x_max_m=0.1,y_min_m=-0.02,y_max_m=0.05}]'])
+    geo = build_geometry(case)
+    assert any("block" in w and "overlaps" in w for w in geo.warnings)
+
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "mpsfloe", *args], capture_output=True, text=True, cwd=cwd)
+
+
+@pytest.mark.parametrize("edit, key", [
+    ("[particles]\nspacing_m = 0.01\nbogus = 1\n", "particles.bogus"),
+    ("[particles]\nspacing_m = -0.01\n", "particles.spacing_m"),
+    ("", "particles"),
+])
+def test_cli_bad_case_exit_2_one_line(tmp_path, edit, key):
+    text = builtin_cases()["dam_break"].read_text()
+    start = text.index("[particles]")
+    end = text.index("[fluid]")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text[:start] + edit + text[end:])
+    r = _cli("run", str(bad), "--out", str(tmp_path / "out"))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and key in lines[0] and "Traceback" not in r.stderr
+
+
+def test_cli_unreadable_toml(tmp_path):
+    bad = tmp_path / "broken.toml"
+    bad.write_text("[case\nname = ")
+    r = _cli("check", str(bad))
+    assert r.returncode == 2 and "not valid TOML" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_cli_lists_cases():
+    r = _cli("cases")
+    assert r.returncode == 0 and "dam_break" in r.stdout and "hydrostatic" in r.stdout

@@ -1,0 +1,50 @@
+"""Geometry builders: wall and dummy rows, fluid removed from solids."""
+import numpy as np
+
+from mpsfloe.config import load_case
+from mpsfloe.geometry import build_geometry
+from mpsfloe.state import DUMMY, FLUID, WALL
+
+
+def test_tank_rows_and_fluid_count():
+    case, _ = load_case("dam_break", ["particles.spacing_m=0.025"])
+    p = build_geometry(case).particles
+    d = 0.025
+    fluid = p.pos_m[p.kind == FLUID]
+    assert len(fluid) == 10 * 20  # 0.25 / d by 0.5 / d
+    assert np.isclose(fluid[:, 0].min(), d / 2) and np.isclose(fluid[:, 1].min(), d / 2)
+    walls = p.pos_m[p.kind == WALL]
+    dummies = p.pos_m[p.kind == DUMMY]
+    # two wall rows below the floor, then two dummy rows
+    assert np.isclose(walls[:, 1].min(), -1.5 * d)
+    assert np.isclose(dummies[:, 1].min(), -3.5 * d)
+    # the wall is thicker than the Laplacian radius 3.1 d
+    assert (case.particles.wall_rows + case.particles.dummy_rows) * d > 3.1 * d
+
+
+def test_fluid_overlapping_a_solid_is_removed():
+    case, _ = load_case("dam_break", ["particles.spacing_m=0.025",
+                                      'solids=[{type="tank",x_min_m=0.0,x_max_m=1.0,y_min_m=0.0,y_max_m=0.6},'
+                                      '{type="rectangle",name="plate",x_min_m=0.1,x_max_m=0.2,y_min_m=0.2,y_max_m=0.3}]'])
+    p = build_geometry(case).particles
+    f = p.pos_m[p.kind == FLUID]
+    inside = (f[:, 0] > 0.1) & (f[:, 0] < 0.2) & (f[:, 1] > 0.2) & (f[:, 1] < 0.3)
+    assert not inside.any()
+    plate = p.kind == WALL
+    in_plate = plate & (p.pos_m[:, 0] > 0.1) & (p.pos_m[:, 0] < 0.2) & (p.pos_m[:, 1] > 0.2)
+    assert in_plate.sum() == 4 * 4  # a thin plate is all wall particles, no dummies
+    # no two particles closer than the spacing
+    from scipy.spatial import cKDTree
+    assert cKDTree(p.pos_m).query(p.pos_m, k=2)[0][:, 1].min() > 0.999 * 0.025
+
+
+def test_polygon_slope_solid():
+    case, _ = load_case("dam_break", ["particles.spacing_m=0.025",
+                                      'solids=[{type="tank",x_min_m=0.0,x_max_m=1.0,y_min_m=0.0,y_max_m=0.6},'
+                                      '{type="polygon",name="slope",vertices_m=[[0.5,0.0],[1.0,0.0],[1.0,0.25]]}]'])
+    p = build_geometry(case).particles
+    solid = p.pos_m[(p.kind == WALL) | (p.kind == DUMMY)]
+    x, y = solid[:, 0], solid[:, 1]
+    on_slope = (x > 0.6) & (x < 0.95) & (y > 0)
+    assert on_slope.any()
+    assert (y[on_slope] < 0.5 * (x[on_slope] - 0.5) + 1e-9).all()

@@ -1,0 +1,80 @@
+"""The MPS operator models on the ideal lattice (BRIEF.md reference values)."""
+import numpy as np
+import pytest
+
+from mpsfloe.kernels.neighbors import NeighborList
+from mpsfloe.kernels.operators import (divergence_vector, gradient_scalar, laplacian_scalar,
+                                       lattice_constants, number_density, weight)
+from mpsfloe.state import FLUID
+
+
+@pytest.mark.parametrize("re, n0, lam", [(2.1, 6.5397, 1.3884), (3.1, 18.9764, 2.4485)])
+def test_lattice_constants(re, n0, lam):
+    got_n0, got_lam = lattice_constants(re)
+    assert abs(got_n0 - n0) < 1e-4
+    assert abs(got_lam - lam) < 1e-4
+
+
+def test_weight():
+    assert weight(1.0, 2.1) == pytest.approx(1.1)
+    assert weight(2.1, 2.1) == 0.0
+    assert weight(3.0, 2.1) == 0.0
+
+
+def _lattice(d=0.01, m=12):
+    g = (np.arange(-m, m + 1)) * d
+    X, Y = np.meshgrid(g, g)
+    pos = np.column_stack([X.ravel(), Y.ravel()]) + np.array([0.3, 0.2])
+    centre = int(np.argmin(np.hypot(pos[:, 0] - 0.3, pos[:, 1] - 0.2)))
+    nl = NeighborList(pos.min(axis=0) - d, np.ptp(pos, axis=0) + 2 * d, 3.7 * d, 0.6 * d)
+    nl.build(pos)
+    return pos, centre, nl
+
+
+def test_number_density_interior_equals_n0():
+    d = 0.01
+    pos, c, nl = _lattice(d)
+    n = number_density(pos, nl.ptr, nl.idx, 2.1 * d)
+    assert n[c] == pytest.approx(lattice_constants(2.1)[0], abs=1e-12)
+
+
+def test_laplacian_of_r_squared_is_four():
+    d = 0.01
+    pos, c, nl = _lattice(d)
+    n0, lam = lattice_constants(3.1)
+    phi = pos[:, 0] ** 2 + pos[:, 1] ** 2
+    lap = laplacian_scalar(pos, phi, nl.ptr, nl.idx, 3.1 * d, n0, lam * d * d)
+    assert abs(lap[c] - 4.0) < 1e-9
+
+
+def test_gradient_of_linear_field_is_its_slope():
+    d = 0.01
+    pos, c, nl = _lattice(d)
+    n0, _ = lattice_constants(2.1)
+    slope = np.array([3.5, -1.25])
+    phi = pos @ slope + 7.0
+    kind = np.full(len(pos), FLUID, np.int8)
+    g = gradient_scalar(pos, phi, phi, nl.ptr, nl.idx, 2.1 * d, n0, -1, kind)
+    assert np.abs(g[c] - slope).max() < 1e-9
+
+
+def test_divergence_of_linear_velocity():
+    d = 0.01
+    pos, c, nl = _lattice(d)
+    n0, _ = lattice_constants(2.1)
+    vel = np.column_stack([2.0 * pos[:, 0], -0.5 * pos[:, 1]])  # div = 1.5
+    kind = np.full(len(pos), FLUID, np.int8)
+    div = divergence_vector(pos, vel, nl.ptr, nl.idx, 2.1 * d, n0, kind, -1)
+    assert abs(div[c] - 1.5) < 1e-9
+
+
+def test_neighbor_list_matches_brute_force():
+    rng = np.random.default_rng(1)
+    pos = rng.random((400, 2))
+    r = 0.08
+    nl = NeighborList((0, 0), (1, 1), r, 0.0)
+    nl.build(pos)
+    for i in (0, 17, 399):
+        d = np.hypot(*(pos - pos[i]).T)
+        expected = sorted(np.flatnonzero((d < r) & (np.arange(400) != i)))
+        assert list(nl.idx[nl.ptr[i]:nl.ptr[i + 1]]) == expected

@@ -1,0 +1,103 @@
+"""Validation against known answers (docs/validation.md gives the measured numbers)."""
+import json
+
+import numpy as np
+import pytest
+
+from mpsfloe.validation import front_errors, run_dam_break, run_hydrostatic
+
+
+@pytest.fixture(scope="module")
+def hydro():
+    return run_hydrostatic(spacing_m=0.01, end_time_s=1.0)
+
+
+def test_hydrostatic_pressure_profile(hydro):
+    """Time-averaged pressure within 5 % of rho g (H - y) in the interior (0.1 H < y < 0.7 H)."""
+    y = np.array(hydro.bin_centres_m)
+    rel = (np.array(hydro.pressure_Pa) - hydro.exact_Pa) / np.array(hydro.exact_Pa)
+    interior = (y > 0.1 * hydro.depth_m) & (y < 0.7 * hydro.depth_m)
+    assert interior.sum() >= 5
+    assert np.abs(rel[interior]).max() < 0.05, rel[interior]
+
+
+def test_hydrostatic_bottom_pressure(hydro):
+    """The bed's wall row carries rho g (H + d/2) within 5 %."""
+    assert abs(hydro.bottom_wall_Pa / hydro.bottom_exact_Pa - 1) < 0.05
+
+
+def test_hydrostatic_surface_and_containment(hydro):
+    """Surface (top particle row) within 0.5 d of its start over the second half; nothing leaks."""
+    half = len(hydro.times_s) // 2
+    surface = np.array(hydro.surface_m[half:])
+    assert abs(surface.mean() - hydro.depth_m) < 0.5 * hydro.spacing_m
+    assert hydro.crossed_wall == 0
+    assert not hydro.particle_count_changed
+
+
+def test_hydrostatic_largest_speed(hydro):
+    """Largest spurious speed below 0.5 m/s over the first second at d = 1 cm.
+
+    0.5 m/s within 1 s is the boiling of a tank run without source relaxation and
+    collisions (DESIGN.md); with the collision model off this case reaches 0.8 m/s.
+    The standard scheme is not quiet either (docs/validation.md shows its rms).
+    """
+    assert max(hydro.max_speed_m_s) < 0.5
+
+
+@pytest.fixture(scope="module")
+def dam_break():
+    return run_dam_break(spacing_m=0.01, T_end=3.2)  # L/d = 25
+
+
+def test_dam_break_front_against_martin_moyce(dam_break, martin_moyce):
+    """Front Z/L within 15 % of Martin & Moyce once the flow is free of the gate (T >= 1.8),
+    and never more than 22 % ahead for 0.5 <= T <= 3 (docs/validation.md: the early gap)."""
+    T = martin_moyce[:, 0]
+    err = front_errors(dam_break, martin_moyce)
+    window = (T >= 0.5) & (T <= 3.0)
+    late = window & (T >= 1.8)
+    assert np.abs(err[late]).max() < 0.15, dict(zip(T[late], err[late]))
+    assert err[window].max() < 0.22 and err[window].min() > -0.15
+
+
+def test_dam_break_front_speed(dam_break, martin_moyce):
+    """The front speed dZ/dT over 1.2 <= T <= 3 within 10 % of the experiment's."""
+    T, Z = martin_moyce[:, 0], martin_moyce[:, 1]
+    sel = (T >= 1.15) & (T <= 3.0)
+    ref_speed = np.polyfit(T[sel], Z[sel], 1)[0]
+    t = np.array(dam_break.T)
+    z = np.array(dam_break.Z_over_L)
+    m = (t >= 1.15) & (t <= 3.0)
+    sim_speed = np.polyfit(t[m], z[m], 1)[0]
+    assert abs(sim_speed / ref_speed - 1) < 0.10, (sim_speed, ref_speed)
+
+
+def test_cli_run_writes_outputs(tmp_path):
+    """A short run through the CLI leaves the VTU series, the .pvd and summary.json."""
+    from mpsfloe.cli import main
+    out = tmp_path / "run"
+    rc = main(["run", "dam_break", "--out", str(out), "--end-time", "0.04", "--quiet",
+               "--set", "particles.spacing_m=0.025", "--set", "output.interval_s=0.02"])
+    assert rc == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["particles"]["by_kind"]["fluid"] == 200
+    assert summary["steps"] > 0 and summary["particle_steps_per_s"] > 0
+    assert abs(summary["simulated_time_s"] - 0.04) < 1e-12
+    pvd = (out / "particles.pvd").read_text()
+    assert pvd.count("<DataSet") == 3
+    import meshio
+    mesh = meshio.read(out / "particles_00002.vtu")
+    for name in ("id", "kind", "body", "velocity", "pressure", "number_density"):
+        assert name in mesh.point_data
+    assert (mesh.point_data["kind"] == 0).sum() == 200
+
+
+def test_cli_refuses_existing_run(tmp_path):
+    from mpsfloe.cli import main
+    out = tmp_path / "run"
+    args = ["run", "dam_break", "--out", str(out), "--end-time", "0.002", "--quiet",
+            "--set", "particles.spacing_m=0.025"]
+    assert main(args) == 0
+    assert main(args) == 2
+    assert main(args + ["--overwrite"]) == 0
