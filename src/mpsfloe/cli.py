@@ -56,9 +56,11 @@ def cmd_cases() -> int:
 
 
 def cmd_check(args) -> int:
+    from mpsfloe.bodies import place_bodies
     from mpsfloe.geometry import build_geometry
     case = _load(args.case, args.set)
     geo = _build(case, build_geometry)
+    _build(case, lambda c: place_bodies(geo, c))
     for w in geo.warnings:
         print(f"warning: {w}", file=sys.stderr)
     counts = geo.particles.counts_by_kind()

@@ -96,6 +96,7 @@ class TimeCfg(Strict):
 
 class OutputCfg(Strict):
     interval_s: Positive = 0.05
+    body_interval_s: Positive = 0.01
     vtu: bool = True
     sort_interval_steps: Annotated[int, Field(ge=1)] = 10
 
@@ -144,6 +145,48 @@ class Tank(Rectangle):
     type: Literal["tank"]
 
 
+class BodyCfg(Strict):
+    """A floating rigid body: a rectangle (length x thickness about its centre, turned
+    by angle_deg) or a polygon (vertices_m, in the domain's frame). Give either
+    specific_gravity or density_kg_m3. `count` > 1 repeats it every `pitch_m`."""
+    name: str = ""
+    shape: Literal["rectangle", "polygon"] = "rectangle"
+    length_m: Positive | None = None
+    thickness_m: Positive | None = None
+    center_m: Point | None = None
+    vertices_m: Annotated[list[Point], Field(min_length=3)] | None = None
+    angle_deg: Finite = 0.0
+    velocity_m_s: Point = (0.0, 0.0)
+    omega_rad_s: Finite = 0.0
+    specific_gravity: Positive | None = None
+    density_kg_m3: Positive | None = None
+    count: Annotated[int, Field(ge=1, le=100000)] = 1
+    pitch_m: Point = (0.0, 0.0)
+
+    @model_validator(mode="after")
+    def _complete(self):
+        if self.shape == "rectangle":
+            missing = [k for k in ("length_m", "thickness_m", "center_m") if getattr(self, k) is None]
+            if missing:
+                raise ValueError(f"a rectangle body needs {', '.join(missing)}")
+            if self.vertices_m is not None:
+                raise ValueError("vertices_m belongs to shape = \"polygon\"")
+        else:
+            if self.vertices_m is None:
+                raise ValueError("a polygon body needs vertices_m")
+        if (self.specific_gravity is None) == (self.density_kg_m3 is None):
+            raise ValueError("give exactly one of specific_gravity and density_kg_m3")
+        if self.count > 1 and self.pitch_m == (0.0, 0.0):
+            raise ValueError("count > 1 needs a non-zero pitch_m")
+        return self
+
+
+class BodiesCfg(Strict):
+    """Options of the floating-body module."""
+    rigid_update: Literal["rotate", "seed"] = "rotate"
+    fluid_clearance_d: Annotated[float, Field(gt=0, le=2)] = 0.75
+
+
 Region = Annotated[Union[Rectangle, Polygon], Field(discriminator="type")]
 Solid = Annotated[Union[Rectangle, Polygon, Tank], Field(discriminator="type")]
 
@@ -159,6 +202,8 @@ class Case(Strict):
     output: OutputCfg = OutputCfg()
     fluid_regions: Annotated[list[Region], Field(min_length=1)]
     solids: list[Solid] = []
+    bodies: list[BodyCfg] = []
+    body_model: BodiesCfg = BodiesCfg()
 
     @model_validator(mode="after")
     def _inside(self):
@@ -177,6 +222,12 @@ class Case(Strict):
                     or y0 < d.y_min_m - margin - eps or y1 > d.y_max_m + margin + eps):
                 raise ValueError(f"solids.{k} ({s.name or s.type}) lies outside the domain "
                                  f"and its wall margin of {margin:g} m")
+        for k, b in enumerate(self.bodies):
+            for x, y in body_outline_points(b):
+                if not (d.x_min_m - eps <= x <= d.x_max_m + eps and d.y_min_m - eps <= y <= d.y_max_m + eps):
+                    raise ValueError(f"bodies.{k} ({b.name or 'body'}) lies outside the domain")
+        if self.output.body_interval_s > 0.01 + 1e-12 and self.bodies:
+            raise ValueError("output.body_interval_s must be at most 0.01 s (100 samples per second)")
         if self.mps.radius_laplacian_d < self.mps.radius_number_density_d:
             raise ValueError("mps.radius_laplacian_d must be at least mps.radius_number_density_d")
         spacing = self.particles.spacing_m
@@ -198,6 +249,22 @@ class Case(Strict):
     def wall_margin_m(self) -> float:
         """Thickness of wall + dummy rows, the band outside the domain walls may use."""
         return (self.particles.wall_rows + self.particles.dummy_rows) * self.particles.spacing_m
+
+
+def body_outline_points(b: BodyCfg):
+    """Corner points of every copy of a body (for the domain check)."""
+    import numpy as np
+    if b.shape == "rectangle":
+        hl, ht = b.length_m / 2, b.thickness_m / 2
+        a = np.deg2rad(b.angle_deg)
+        rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        pts = np.array([[-hl, -ht], [hl, -ht], [hl, ht], [-hl, ht]]) @ rot.T + np.asarray(b.center_m)
+    else:
+        pts = np.asarray(b.vertices_m, dtype=float)
+    out = []
+    for c in range(b.count):
+        out.extend((pts + c * np.asarray(b.pitch_m)).tolist())
+    return out
 
 
 # ------------------------------------------------------------------ loading

@@ -11,13 +11,15 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from mpsfloe.bodies import RigidBodies, place_bodies
 from mpsfloe.config import Case
 from mpsfloe.geometry import Geometry, build_geometry
+from mpsfloe.output.series import BodySeries
 from mpsfloe.kernels.neighbors import NeighborList
 from mpsfloe.model import Model
 from mpsfloe.output.files import atomic_write_json
 from mpsfloe.output.vtk import PvdSeries, write_vtu
-from mpsfloe.state import KIND_NAMES, Particles
+from mpsfloe.state import BODY, KIND_NAMES, Particles
 from mpsfloe.step import PhaseTimer, advance, moving_mask
 from mpsfloe.pressure import PressureSolveError, PressureSolver
 
@@ -95,7 +97,10 @@ class Simulation:
         self.case = case
         self.model = Model.from_case(case)
         self.geometry: Geometry = build_geometry(case)
+        shapes = place_bodies(self.geometry, case)
         self.particles: Particles = self.geometry.particles
+        self.bodies = RigidBodies(shapes, case.body_model.rigid_update == "seed",
+                                  self.model.gravity_m_s2, case.particles.spacing_m)
         self.end_time_s = end_time_s if end_time_s is not None else case.time.end_time_s
         self.out_dir = Path(out_dir) if out_dir is not None else None
         dom, m = case.domain, case.wall_margin_m + 2 * case.particles.spacing_m
@@ -113,7 +118,9 @@ class Simulation:
         self.pvd = PvdSeries(self.out_dir / "particles.pvd") if self.out_dir and case.output.vtu else None
         self.snapshots = Schedule(case.output.interval_s)
         self.initial_counts = self.particles.counts_by_kind()
-        self.bodies = None
+        self.body_samples = Schedule(case.output.body_interval_s)
+        self.body_series = (BodySeries(self.out_dir / "bodies.csv")
+                            if self.out_dir is not None and self.bodies.count else None)
 
     # -- time step control
     def choose_dt(self) -> float:
@@ -125,7 +132,8 @@ class Simulation:
             vmax = float(np.sqrt((self.particles.vel_m_s[moving] ** 2).sum(axis=1).max(initial=0.0)))
             dt = t.max_dt_s if vmax == 0 else min(t.max_dt_s, t.courant * self.model.spacing_m / vmax)
         # land exactly on the next output time without a step shorter than dt/2
-        target = min(self.snapshots.next_s, self.end_time_s)
+        target = min(self.snapshots.next_s, self.end_time_s,
+                     self.body_samples.next_s if self.bodies.count else math.inf)
         remaining = target - self.time_s
         if remaining > 0:
             dt = remaining / math.ceil(remaining / dt - 1e-9)
@@ -143,6 +151,10 @@ class Simulation:
         p = s.pos_m
         out = moving_mask(s.kind) & ((p[:, 0] < dom.x_min_m) | (p[:, 0] > dom.x_max_m)
                                      | (p[:, 1] < dom.y_min_m) | (p[:, 1] > dom.y_max_m))
+        if (out & (s.kind == BODY)).any():
+            k = int(s.body[out & (s.kind == BODY)][0])
+            raise RunError(f"step {self.steps}, t = {self.time_s:.4f} s: body '{self.bodies.names[k]}' "
+                           "left the domain; enlarge the domain")
         if out.any():
             if dom.on_exit == "remove":
                 self.removed += int(out.sum())
@@ -151,6 +163,13 @@ class Simulation:
                 raise RunError(f"step {self.steps}, t = {self.time_s:.4f} s: {int(out.sum())} particles "
                                f"left the domain (ids {s.id[out][:5].tolist()}); enlarge the domain "
                                "or set domain.on_exit = \"remove\"")
+
+    def sample_bodies(self) -> None:
+        if self.bodies.count:
+            self.bodies.sample_forces()
+            if self.body_series is not None:
+                self.body_series.append(self.time_s, self.bodies)
+        self.body_samples.advance()
 
     def write_snapshot(self) -> None:
         if self.pvd is not None:
@@ -184,12 +203,15 @@ class Simulation:
             if self.out_dir is not None:
                 atomic_write_json(self.out_dir / "case.json", self.case.model_dump(mode="json"))
             self.write_snapshot()
+            self.sample_bodies()
             t0 = time.perf_counter()
             try:
                 while self.time_s < self.end_time_s - 1e-12:
                     self.step()
                     if self.snapshots.due(self.time_s) or self.time_s >= self.end_time_s - 1e-12:
                         self.write_snapshot()
+                    if self.body_samples.due(self.time_s):
+                        self.sample_bodies()
                     wall = time.perf_counter() - t0
                     rate = self.steps / wall if wall > 0 else 0.0
                     eta = wall / self.time_s * (self.end_time_s - self.time_s) if self.time_s > 0 else 0.0
@@ -197,6 +219,8 @@ class Simulation:
                                self.ppe_iterations[-1], eta)
             finally:
                 bar.close()
+                if self.body_series is not None:
+                    self.body_series.close()
             self.wall_s = time.perf_counter() - t0
         summary = self.summary()
         if self.out_dir is not None:
@@ -226,5 +250,7 @@ class Simulation:
             "neighbor_list_builds": self.nlist.builds,
             "preconditioner_builds": self.solver.builds,
             "snapshots": self.snapshots.count,
+            "bodies": self.bodies.count,
+            "body_samples": self.body_samples.count if self.bodies.count else 0,
             "kind_codes": {str(k): v for k, v in KIND_NAMES.items()},
         }

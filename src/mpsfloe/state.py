@@ -30,7 +30,8 @@ class Particles:
 
     pos_m, vel_m_s: (N, 2); pressure_Pa, number_density, density_kg_m3: (N,);
     kind: (N,) int8 code (module docstring); body: (N,) int32, the body number or -1;
-    id: (N,) int64, persistent over the particle's life.
+    id: (N,) int64, persistent over the particle's life; offset_m: (N, 2), a body
+    particle's position in its body's frame (zero elsewhere).
     """
 
     pos_m: np.ndarray
@@ -41,6 +42,7 @@ class Particles:
     kind: np.ndarray
     body: np.ndarray
     id: np.ndarray
+    offset_m: np.ndarray
     next_id: int = field(default=0)
 
     @property
@@ -48,7 +50,8 @@ class Particles:
         return self.pos_m.shape[0]
 
     @classmethod
-    def from_arrays(cls, pos_m, kind, density_kg_m3, body=None, vel_m_s=None) -> "Particles":
+    def from_arrays(cls, pos_m, kind, density_kg_m3, body=None, vel_m_s=None,
+                    offset_m=None) -> "Particles":
         n = pos_m.shape[0]
         return cls(
             pos_m=np.ascontiguousarray(pos_m, dtype=np.float64),
@@ -59,6 +62,7 @@ class Particles:
             kind=np.ascontiguousarray(kind, dtype=np.int8),
             body=np.full(n, -1, np.int32) if body is None else np.ascontiguousarray(body, dtype=np.int32),
             id=np.arange(n, dtype=np.int64),
+            offset_m=np.zeros((n, 2)) if offset_m is None else np.ascontiguousarray(offset_m, dtype=np.float64),
             next_id=n,
         )
 
@@ -80,4 +84,4 @@ class Particles:
 
 
 ARRAY_FIELDS = ("pos_m", "vel_m_s", "pressure_Pa", "number_density",
-                "density_kg_m3", "kind", "body", "id")
+                "density_kg_m3", "kind", "body", "id", "offset_m")

@@ -1,7 +1,8 @@
 """ONE time step of the MPS method with floating bodies (seed section 2).
 
     1. explicit predictor: u* = u + dt (nu lap u + g),  r* = r + dt u*      (eq. 1)
-    2. collision of close pairs (reference code of the Koshizuka lab)
+    2. collision of close pairs (reference code of the Koshizuka lab),
+       then bodies projected onto rigid motion                             (eqs. 6-10)
     3. number density n* at r*, free surface where n* < beta n0            (eq. 5)
     4. pressure Poisson equation in n* (and div u*), solved implicitly      (eq. 3)
     5. correction: u = u* - dt grad p / rho,  r = r* - dt^2 grad p / rho    (eq. 2)
@@ -56,11 +57,14 @@ def advance(s: Particles, model: Model, nlist: NeighborList, solver: PressureSol
     """Advance the particles `s` by one step of dt_s (in place)."""
     timer.start()
     moving = moving_mask(s.kind)
+    has_bodies = bodies is not None and bodies.count > 0
+    if has_bodies:
+        bodies.begin_step(s)
 
     # 1. explicit predictor: viscosity and gravity at r^n
     nlist.ensure(s.pos_m)
     timer.lap("search")
-    acc = viscous_gravity_acceleration(s.pos_m, s.vel_m_s, s.kind, nlist.ptr, nlist.idx,
+    acc = viscous_gravity_acceleration(s.pos_m, s.vel_m_s, s.kind, s.body, nlist.ptr, nlist.idx,
                                        model.re_lap_m, model.n0_lap, model.lambda_lap_m2,
                                        model.nu_m2_s, model.gravity_m_s2[0], model.gravity_m_s2[1])
     s.vel_m_s += acc * dt_s
@@ -75,6 +79,9 @@ def advance(s: Particles, model: Model, nlist: NeighborList, solver: PressureSol
                             nlist.idx, model.collision_distance_m, model.restitution)
         s.pos_m += (vel_after - s.vel_m_s) * dt_s
         s.vel_m_s = vel_after
+
+    if has_bodies:  # bodies back onto rigid motion after this position update
+        bodies.project(s, dt_s, final=False)
 
     # 3. number density and free surface at r*
     s.number_density = number_density(s.pos_m, nlist.ptr, nlist.idx, model.re_nd_m)
@@ -111,8 +118,8 @@ def advance(s: Particles, model: Model, nlist: NeighborList, solver: PressureSol
     s.pos_m[moving] += acc * dt_s * dt_s
     timer.lap("kernels")
 
-    # 6. floating bodies back onto rigid motion
-    if bodies is not None and bodies.count:
-        bodies.project(s, dt_s)
+    # 6. floating bodies back onto rigid motion (eqs. 6-10)
+    if has_bodies:
+        bodies.project(s, dt_s, final=True)
         timer.lap("bodies")
     return StepInfo(result.iterations, result.residual, int(surface.sum()))

@@ -121,11 +121,13 @@ def neighborhood_minimum(pos_m, phi, ptr, idx, re_m, kind):
 
 
 @njit(parallel=True, cache=True)
-def viscous_gravity_acceleration(pos_m, vel_m_s, kind, ptr, idx, re_m, n0, lambda_m2,
+def viscous_gravity_acceleration(pos_m, vel_m_s, kind, body, ptr, idx, re_m, n0, lambda_m2,
                                  nu_m2_s, g_x, g_y):
     """a_i = nu <lap u>_i + g for fluid and body particles (the explicit part of eq. 1).
 
-    Fixed and driven particles get zero: their motion is prescribed.
+    Fixed and driven particles get zero: their motion is prescribed. Pairs inside
+    one rigid body are left out: a rigid body has no internal shear, and those
+    (non-central) pair forces would damp its rotation.
     """
     n = pos_m.shape[0]
     acc = np.zeros((n, 2))
@@ -138,6 +140,8 @@ def viscous_gravity_acceleration(pos_m, vel_m_s, kind, ptr, idx, re_m, n0, lambd
         if nu_m2_s > 0.0:
             for k in range(ptr[i], ptr[i + 1]):
                 j = idx[k]
+                if body[i] >= 0 and body[j] == body[i]:
+                    continue
                 dx = pos_m[j, 0] - pos_m[i, 0]
                 dy = pos_m[j, 1] - pos_m[i, 1]
                 w = weight(np.sqrt(dx * dx + dy * dy), re_m)

@@ -1,0 +1,275 @@
+"""Floating rigid bodies: the seed's floating-body module (Koshizuka et al. 1998).
+
+A body is a set of particles that take part in the MPS step as fluid (with their
+own density). After each MPS position update every body k is projected back onto
+rigid motion from its particles' provisional velocities u_ki, with moment arms
+from the positions r_ki at the start of the step:
+
+    r_kg = (1/N_k) sum r_ki                                  centroid
+    T_k  = (1/N_k) sum u_ki                                   translation (eq. 6)
+    R_k  = (1/I_k) sum (r_ki - r_kg) x u_ki,  I_k = sum |r_ki - r_kg|^2  (eqs. 7, 8)
+    u_ki = T_k + R_k z x (r_ki - r_kg)                        (eq. 9)
+
+(In 2D the seed's reversed cross products in eqs. 7 and 9 cancel; R_k is the
+angular velocity omega.) All particles of a body have the same mass, so these are
+the mass-weighted means. Placement, `body_model.rigid_update`:
+
+- "rotate" (default): the body's centroid advances by T dt and its angle by
+  omega dt from the start of the step, and its particles are placed at
+  r_kg + Rot(theta) q0_i from their body-frame offsets q0_i: exactly rigid.
+- "seed": eq. 10 literally, r_ki(t + dt) = r_ki(t) + u_ki dt. A spinning body grows
+  a little each step, because particles move along tangents (docs/physics.md).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from mpsfloe.config import BodyCfg, Case
+from mpsfloe.geometry import contains
+from mpsfloe.state import BODY
+
+
+def rotation(angle_rad):
+    """Rotation matrices, (..., 2, 2), of angles (...)."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+
+
+@dataclass
+class BodyShape:
+    """One body as built: body-frame particle offsets and its initial rigid state."""
+    name: str
+    density_kg_m3: float
+    offsets_m: np.ndarray     # (n, 2) body frame, zero mean
+    centroid_m: np.ndarray    # (2,)
+    angle_rad: float
+    velocity_m_s: np.ndarray  # (2,)
+    omega_rad_s: float
+    outline_m: np.ndarray     # (k, 2) in the domain's frame
+
+
+def build_shapes(case: Case) -> list[BodyShape]:
+    """Every body of the case (copies expanded), particles on a body-frame lattice."""
+    d = case.particles.spacing_m
+    rho_w = case.fluid.density_kg_m3
+    shapes = []
+    for k, b in enumerate(case.bodies):
+        rho = b.density_kg_m3 if b.density_kg_m3 is not None else b.specific_gravity * rho_w
+        base = _lattice_body(b, d)
+        if base is None:
+            raise ValueError(f"bodies.{k} ({b.name or 'body'}) holds no particle at spacing {d:g} m")
+        offsets, centre, angle, outline = base
+        for c in range(b.count):
+            shift = c * np.asarray(b.pitch_m, dtype=float)
+            name = b.name or f"body{k}"
+            if b.count > 1:
+                name = f"{name}{c + 1}"
+            shapes.append(BodyShape(name, rho, offsets, centre + shift, angle,
+                                    np.asarray(b.velocity_m_s, float), b.omega_rad_s, outline + shift))
+    return shapes
+
+
+def _lattice_body(b: BodyCfg, d: float):
+    """(offsets, centroid, angle, outline) of one body; the lattice is aligned with the body."""
+    angle = math.radians(b.angle_deg)
+    if b.shape == "rectangle":
+        nx = max(int(round(b.length_m / d)), 1)
+        ny = max(int(round(b.thickness_m / d)), 1)
+        gx = (np.arange(nx) - (nx - 1) / 2) * d
+        gy = (np.arange(ny) - (ny - 1) / 2) * d
+        X, Y = np.meshgrid(gx, gy)
+        local = np.column_stack([X.ravel(), Y.ravel()])
+        hl, ht = b.length_m / 2, b.thickness_m / 2
+        corners = np.array([[-hl, -ht], [hl, -ht], [hl, ht], [-hl, ht]])
+        centre = np.asarray(b.center_m, float)
+        outline = corners @ rotation(angle).T + centre
+    else:
+        poly = np.asarray(b.vertices_m, float)
+        rot = rotation(-angle)  # polygon given in the domain frame; lattice turned by angle
+        local_poly = poly @ rot.T
+        lo, hi = local_poly.min(axis=0), local_poly.max(axis=0)
+        gx = np.arange(lo[0] + d / 2, hi[0], d)
+        gy = np.arange(lo[1] + d / 2, hi[1], d)
+        X, Y = np.meshgrid(gx, gy)
+        pts = np.column_stack([X.ravel(), Y.ravel()])
+        local = pts[contains(local_poly, pts)]
+        if len(local) == 0:
+            return None
+        mean = local.mean(axis=0)
+        local = local - mean
+        centre = mean @ rotation(angle).T
+        outline = poly
+    if len(local) == 0:
+        return None
+    return local - local.mean(axis=0), centre, angle, outline
+
+
+class RigidBodies:
+    """The rigid state of every body and the projection of its particles onto it."""
+
+    def __init__(self, shapes: list[BodyShape], seed_update: bool, gravity_m_s2: np.ndarray,
+                 spacing_m: float):
+        self.shapes = shapes
+        self.count = len(shapes)
+        self.names = [s.name for s in shapes]
+        self.seed_update = seed_update
+        self.gravity_m_s2 = np.asarray(gravity_m_s2, float)
+        self.centroid_m = np.array([s.centroid_m for s in shapes]).reshape(-1, 2)
+        self.angle_rad = np.array([s.angle_rad for s in shapes], float)
+        self.velocity_m_s = np.array([s.velocity_m_s for s in shapes]).reshape(-1, 2)
+        self.omega_rad_s = np.array([s.omega_rad_s for s in shapes], float)
+        self.n_particles = np.array([len(s.offsets_m) for s in shapes], float)
+        area = self.n_particles * spacing_m ** 2
+        self.mass_kg_per_m = np.array([s.density_kg_m3 for s in shapes]) * area
+        self.inertia_kg_m = np.array([s.density_kg_m3 * spacing_m ** 2 * (s.offsets_m ** 2).sum()
+                                      for s in shapes])
+        self.start_centroid_m = self.centroid_m.copy()
+        self.start_angle_rad = self.angle_rad.copy()
+        self.force_N_per_m = np.zeros((self.count, 2))
+        self.torque_N = np.zeros(self.count)
+        self._impulse = np.zeros((self.count, 2))
+        self._angular_impulse = np.zeros(self.count)
+        self._impulse_time = 0.0
+
+    # -- particles of the bodies
+    def particles(self):
+        """(pos, vel, offsets, body index) of all body particles in their initial state."""
+        pos, vel, off, idx = [], [], [], []
+        for k, s in enumerate(self.shapes):
+            q = s.offsets_m @ rotation(s.angle_rad).T
+            pos.append(s.centroid_m + q)
+            vel.append(s.velocity_m_s + s.omega_rad_s * np.column_stack([-q[:, 1], q[:, 0]]))
+            off.append(s.offsets_m)
+            idx.append(np.full(len(q), k))
+        if not pos:
+            return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, int)
+        return np.concatenate(pos), np.concatenate(vel), np.concatenate(off), np.concatenate(idx)
+
+    def begin_step(self, s) -> None:
+        """Remember the state at the start of the step: the rigid state, the particle
+        positions r(t) and the moment arms q = r(t) - r_g(t) of eqs. 7-9."""
+        self._c0 = self.centroid_m.copy()
+        self._a0 = self.angle_rad.copy()
+        self._v0 = self.velocity_m_s.copy()
+        self._w0 = self.omega_rad_s.copy()
+        sel = np.flatnonzero(s.kind == BODY)
+        k = s.body[sel]
+        self._pos0 = s.pos_m[sel].copy()
+        self._arms = self._pos0 - body_means(self._pos0, k, self.count)[k]
+
+    def project(self, s, dt_s: float, final: bool) -> None:
+        """Project every body's particles onto rigid motion (eqs. 6-9) and place them.
+
+        `final` marks the projection at the end of the step: it commits the new rigid
+        state and accumulates the fluid impulse over the step.
+        """
+        sel = np.flatnonzero(s.kind == BODY)
+        k = s.body[sel]
+        T, omega = project_velocities(self._arms, s.vel_m_s[sel], k, self.count)
+        new_angle = self._a0 + omega * dt_s
+        if self.seed_update:
+            q = self._arms
+            u = T[k] + omega[k, None] * np.column_stack([-q[:, 1], q[:, 0]])  # eq. 9
+            new_pos = self._pos0 + u * dt_s                                   # eq. 10
+            new_centroid = body_means(new_pos, k, self.count)
+        else:
+            new_centroid = self._c0 + T * dt_s
+            q = np.einsum("nij,nj->ni", rotation(new_angle)[k], s.offset_m[sel])
+            new_pos = new_centroid[k] + q
+            u = T[k] + omega[k, None] * np.column_stack([-q[:, 1], q[:, 0]])  # eq. 9
+            self._arms = q  # the velocities are now rigid about these arms
+        s.pos_m[sel] = new_pos
+        s.vel_m_s[sel] = u
+        if final:
+            self.centroid_m = new_centroid
+            self.angle_rad = new_angle
+            self.velocity_m_s = T
+            self.omega_rad_s = omega
+            # fluid force = m dV/dt - m g; fluid torque = I domega/dt (gravity has no torque)
+            self._impulse += self.mass_kg_per_m[:, None] * ((T - self._v0) - self.gravity_m_s2 * dt_s)
+            self._angular_impulse += self.inertia_kg_m * (omega - self._w0)
+            self._impulse_time += dt_s
+
+    def sample_forces(self) -> None:
+        """Mean fluid force and torque since the last sample; resets the accumulators."""
+        if self._impulse_time > 0:
+            self.force_N_per_m = self._impulse / self._impulse_time
+            self.torque_N = self._angular_impulse / self._impulse_time
+        self._impulse[:] = 0.0
+        self._angular_impulse[:] = 0.0
+        self._impulse_time = 0.0
+
+
+def body_means(values, body, count):
+    """Mean of (n, 2) values per body."""
+    n = np.maximum(np.bincount(body, minlength=count), 1)
+    return np.column_stack([np.bincount(body, values[:, 0], count),
+                            np.bincount(body, values[:, 1], count)]) / n[:, None]
+
+
+def project_velocities(arms_m, vel_m_s, body, count):
+    """Translation T (eq. 6) and angular velocity omega (eqs. 7, 8) of every body.
+
+    arms_m are the particles' moment arms r_ki - r_kg. Returns (T (K,2), omega (K,)):
+    the rigid motion with the same linear and angular momentum as vel_m_s."""
+    T = body_means(vel_m_s, body, count)
+    cross = arms_m[:, 0] * vel_m_s[:, 1] - arms_m[:, 1] * vel_m_s[:, 0]
+    inertia = np.bincount(body, (arms_m ** 2).sum(axis=1), count)
+    omega = np.bincount(body, cross, count) / np.where(inertia > 0, inertia, 1.0)
+    return T, omega
+
+
+def place_bodies(geometry, case: Case) -> list[BodyShape]:
+    """Add the case's body particles to `geometry.particles`; remove fluid they displace.
+
+    Fluid particles inside a body's outline or closer than body_model.fluid_clearance_d
+    spacings to one of its particles are removed. A body overlapping a solid or
+    another body is an error (ValueError naming it).
+    """
+    from scipy.spatial import cKDTree
+
+    from mpsfloe.state import FLUID, Particles
+
+    shapes = build_shapes(case)
+    if not shapes:
+        return shapes
+    d = case.particles.spacing_m
+    p = geometry.particles
+    rb = RigidBodies(shapes, False, np.zeros(2), d)
+    pos, vel, off, idx = rb.particles()
+    solid = p.kind != FLUID
+    if solid.any():
+        dist, _ = cKDTree(p.pos_m[solid]).query(pos)
+        bad = dist < 0.5 * d
+        if bad.any():
+            k = int(idx[np.argmax(bad)])
+            raise ValueError(f"body '{shapes[k].name}' overlaps a wall or solid")
+    tree = cKDTree(pos)
+    pairs = tree.query_pairs(0.5 * d, output_type="ndarray")
+    if len(pairs):
+        cross = idx[pairs[:, 0]] != idx[pairs[:, 1]]
+        if cross.any():
+            a, b = idx[pairs[cross][0]]
+            raise ValueError(f"bodies '{shapes[a].name}' and '{shapes[b].name}' overlap")
+    fluid = np.flatnonzero(p.kind == FLUID)
+    dist, _ = tree.query(p.pos_m[fluid])
+    drop = dist < case.body_model.fluid_clearance_d * d
+    for s in shapes:
+        drop |= contains(s.outline_m, p.pos_m[fluid])
+    keep = np.ones(p.count, bool)
+    keep[fluid[drop]] = False
+    p.keep(keep)
+    density = np.array([shapes[k].density_kg_m3 for k in idx])
+    added = Particles.from_arrays(pos, np.full(len(pos), BODY), density, body=idx, vel_m_s=vel,
+                                  offset_m=off)
+    merged = {name: np.concatenate([getattr(p, name), getattr(added, name)])
+              for name in ("pos_m", "vel_m_s", "density_kg_m3", "kind", "body", "offset_m")}
+    geometry.particles = Particles.from_arrays(merged["pos_m"], merged["kind"], merged["density_kg_m3"],
+                                               body=merged["body"], vel_m_s=merged["vel_m_s"],
+                                               offset_m=merged["offset_m"])
+    for s in shapes:
+        geometry.outlines.append((s.name, s.outline_m))
+    return shapes

@@ -1,0 +1,159 @@
+"""Floating rigid bodies: projection (eqs. 6-9), rigidity, free flight, buoyancy, contact."""
+import numpy as np
+import pytest
+
+from mpsfloe.bodies import project_velocities, rotation
+from mpsfloe.config import load_case
+from mpsfloe.simulation import Simulation
+from mpsfloe.state import BODY, FLUID
+
+FLOE_DRAFT_M = 0.91 * 0.04
+
+
+def test_projection_conserves_momentum():
+    """T and omega from eqs. 6-8 keep the linear and angular momentum of the provisional velocities."""
+    rng = np.random.default_rng(3)
+    n_per, K = 40, 5
+    body = np.repeat(np.arange(K), n_per)
+    pos = rng.random((n_per * K, 2)) * 0.1 + body[:, None] * 0.5
+    vel = rng.normal(size=(n_per * K, 2))
+    c = np.array([pos[body == k].mean(axis=0) for k in range(K)])
+    q = pos - c[body]
+    T, omega = project_velocities(q, vel, body, K)
+    u = T[body] + omega[body, None] * np.column_stack([-q[:, 1], q[:, 0]])
+    for k in range(K):
+        m = body == k
+        assert np.allclose(u[m].sum(axis=0), vel[m].sum(axis=0), rtol=0, atol=1e-12)
+        L_before = (q[m, 0] * vel[m, 1] - q[m, 1] * vel[m, 0]).sum()
+        L_after = (q[m, 0] * u[m, 1] - q[m, 1] * u[m, 0]).sum()
+        assert abs(L_after - L_before) < 1e-12 * max(1.0, abs(L_before))
+
+
+def _free_flight_case(update="rotate"):
+    return load_case("floe_at_rest", [
+        "fluid_regions.0.y_max_m=0.02", "fluid_regions.0.x_max_m=0.02",  # a speck of water far away
+        "bodies.0.center_m=[0.3, 0.4]", "bodies.0.velocity_m_s=[0.3, 0.5]",
+        "bodies.0.omega_rad_s=4.0", "bodies.0.angle_deg=10.0",
+        f'body_model.rigid_update="{update}"', "time.end_time_s=0.25", "time.max_dt_s=5e-4"])[0]
+
+
+def test_free_flight_follows_ballistics_and_stays_rigid():
+    case = _free_flight_case()
+    sim = Simulation(case)
+    s0 = sim.particles
+    b = s0.kind == BODY
+    ids = s0.id[b]
+    p0 = s0.pos_m[b]
+    d0 = np.linalg.norm(p0[:, None] - p0[None], axis=-1)
+    sim.run()
+    t = sim.time_s
+    g = -case.fluid.gravity_m_s2
+    x = np.array([0.3 + 0.3 * t, 0.4 + 0.5 * t + 0.5 * g * t * t])
+    B = sim.bodies
+    # symplectic Euler on a constant force: x_n = x0 + v0 t + g t (t + dt)/2 for fixed dt
+    dt = sim.dts[0]
+    x_euler = np.array([0.3 + 0.3 * t, 0.4 + 0.5 * t + 0.5 * g * t * (t + dt)])
+    assert np.abs(B.centroid_m[0] - x_euler).max() < 1e-9
+    assert abs(B.centroid_m[0, 1] - x[1]) < 0.5 * abs(g) * t * dt + 1e-12
+    assert abs(B.angle_rad[0] - (np.radians(10.0) + 4.0 * t)) < 1e-9
+    s = sim.particles
+    order = np.argsort(s.id[s.kind == BODY])
+    p = s.pos_m[s.kind == BODY][order]
+    assert (np.sort(ids) == s.id[s.kind == BODY][order]).all()
+    d1 = np.linalg.norm(p[:, None] - p[None], axis=-1)
+    assert np.abs(d1 - d0[np.argsort(ids)][:, np.argsort(ids)]).max() < 1e-9 * d0.max()
+
+
+def test_seed_update_inflates_a_spinning_body():
+    """Eq. 10 moves particles along tangents: the spinning floe grows (docs/physics.md)."""
+    sim = Simulation(_free_flight_case("seed"))
+    b = sim.particles.kind == BODY
+    r0 = np.linalg.norm(sim.particles.pos_m[b] - sim.particles.pos_m[b].mean(axis=0), axis=1).mean()
+    sim.run()
+    p = sim.particles.pos_m[sim.particles.kind == BODY]
+    r1 = np.linalg.norm(p - p.mean(axis=0), axis=1).mean()
+    assert r1 > r0 * (1 + 1e-4)
+
+
+def _float_run(overrides, end_time_s=1.0, window=(0.4, 1.0)):
+    case, _ = load_case("floe_at_rest", [f"time.end_time_s={end_time_s}", *overrides])
+    sim = Simulation(case)
+    d = case.particles.spacing_m
+    still = case.fluid_regions[0].y_max_m
+    thickness = case.bodies[0].thickness_m
+    ys, angles, levels = [], [], []
+    while sim.time_s < end_time_s - 1e-12:
+        sim.step()
+        if window[0] <= sim.time_s <= window[1]:
+            s = sim.particles
+            f = s.kind == FLUID
+            x, y = s.pos_m[f].T
+            far = (x < 0.12) | (x > 0.48)
+            levels.append(np.sort(y[far])[-int(round(0.24 / d)):].mean() + d / 2)
+            ys.append(sim.bodies.centroid_m[0, 1])
+            angles.append(np.degrees(sim.bodies.angle_rad[0]))
+    draft = np.mean(levels) - (np.mean(ys) - thickness / 2)
+    return draft, np.abs(angles).max(), d, sim, still
+
+
+@pytest.mark.parametrize("spacing", [0.01, 0.005])
+def test_floe_floats_at_its_draft(spacing):
+    draft, tilt, d, _, _ = _float_run([f"particles.spacing_m={spacing}"])
+    assert abs(draft - FLOE_DRAFT_M) < 0.3 * d, draft
+    assert tilt < 3.0
+
+
+def test_floe_released_high_settles_to_the_same_draft():
+    draft, tilt, d, _, _ = _float_run(["bodies.0.center_m=[0.30, 0.2936]"], end_time_s=1.2,
+                                      window=(0.6, 1.2))
+    assert abs(draft - FLOE_DRAFT_M) < 0.3 * d, draft
+
+
+def test_half_density_body_floats_at_half_thickness():
+    draft, tilt, d, _, _ = _float_run(["bodies.0.specific_gravity=0.5", "bodies.0.center_m=[0.30, 0.30]"])
+    assert abs(draft - 0.02) < 0.3 * d, draft
+
+
+def test_heavy_body_sinks_to_the_bed():
+    case, _ = load_case("floe_at_rest", ["bodies.0.specific_gravity=1.2", "bodies.0.center_m=[0.3, 0.08]",
+                                         "time.end_time_s=1.5"])
+    sim = Simulation(case)
+    sim.run()
+    bottom = sim.bodies.centroid_m[0, 1] - 0.02
+    assert bottom < 1.5 * case.particles.spacing_m  # resting on the bed (at y = 0)
+    assert bottom > 0.0
+
+
+def test_tilted_floe_rights_itself():
+    """Metacentric height about 2.1 cm > 0: released at 15 degrees, the floe turns back."""
+    _, _, _, sim, _ = _float_run(["bodies.0.angle_deg=15.0"], end_time_s=1.0, window=(0.9, 1.0))
+    assert abs(np.degrees(sim.bodies.angle_rad[0])) < 5.0
+
+
+def test_floes_in_a_dam_break_surge_stay_rigid():
+    """Three floes on the bed hit by the surge: every pairwise distance inside a body is
+    kept to 1e-9 (relative) while the surge moves them."""
+    case, _ = load_case("dam_break", [
+        "particles.spacing_m=0.01", "time.end_time_s=0.3", "domain.on_exit=\"remove\"",
+        'bodies=[{name="floe", length_m=0.10, thickness_m=0.04, center_m=[0.40, 0.035],'
+        ' specific_gravity=0.91, count=3, pitch_m=[0.13, 0.0]}]'])
+    sim = Simulation(case)
+    s = sim.particles
+    order0 = np.argsort(s.id[s.kind == BODY])
+    ref = s.pos_m[s.kind == BODY][order0]
+    body_of = s.body[s.kind == BODY][order0]
+    ref_d = {k: np.linalg.norm(ref[body_of == k][:, None] - ref[body_of == k][None], axis=-1)
+             for k in range(3)}
+    start = sim.bodies.centroid_m.copy()
+    worst = 0.0
+    while sim.time_s < 0.3 - 1e-12:
+        sim.step()
+        if sim.steps % 25 == 0:
+            s = sim.particles
+            b = s.kind == BODY
+            p = s.pos_m[b][np.argsort(s.id[b])]
+            for k in range(3):
+                dk = np.linalg.norm(p[body_of == k][:, None] - p[body_of == k][None], axis=-1)
+                worst = max(worst, np.abs(dk - ref_d[k]).max() / ref_d[k].max())
+    assert np.abs(sim.bodies.centroid_m - start).max() > 0.05  # the surge did move them
+    assert worst < 1e-9
