@@ -43,8 +43,22 @@ def bench_case(name: str, overrides: list[str], end_time_s: float, warmup_steps:
     }
 
 
+def _floes(count: int) -> str:
+    """`count` small floes (2.5 cm x 1 cm, s.g. 0.91) in rows inside the water column."""
+    per_row = 8
+    rows = -(-count // per_row)
+    return "bodies=[" + ",".join(
+        f'{{name="f{r}", length_m=0.025, thickness_m=0.01, center_m=[0.02, {0.03 + 0.03 * r:.3f}],'
+        f' specific_gravity=0.91, count={min(per_row, count - r * per_row)}, pitch_m=[0.03, 0.0]}}'
+        for r in range(rows)) + "]"
+
+
 BENCHES = {
     "dam_break_ref": ("dam_break", ["particles.spacing_m=0.0025"], 0.2),
+    # the body module's cost: the same start of the dam break with 0, 6 and 100 bodies
+    "bodies_0": ("dam_break", ["particles.spacing_m=0.0025"], 0.02),
+    "bodies_6": ("dam_break", ["particles.spacing_m=0.0025", _floes(6)], 0.02),
+    "bodies_100": ("dam_break", ["particles.spacing_m=0.0025", _floes(100)], 0.02),
 }
 
 
