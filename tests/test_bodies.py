@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from mpsfloe.bodies import project_velocities, rotation
+from mpsfloe.bodies import project_velocities
 from mpsfloe.config import load_case
 from mpsfloe.simulation import Simulation
 from mpsfloe.state import BODY, FLUID

@@ -6,7 +6,6 @@ names the file, the key and what is wrong.
 """
 from __future__ import annotations
 
-import math
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union

@@ -30,9 +30,6 @@ class Model:
     nu_m2_s: float
     gravity_m_s2: np.ndarray
     fluid_density_kg_m3: float
-    solver_method: str
-    solver_rtol: float
-    solver_max_iterations: int
     neighbor_skin_m: float
 
     @classmethod
@@ -59,9 +56,6 @@ class Model:
             nu_m2_s=case.fluid.kinematic_viscosity_m2_s,
             gravity_m_s2=np.array([0.0, -case.fluid.gravity_m_s2]),
             fluid_density_kg_m3=case.fluid.density_kg_m3,
-            solver_method=case.solver.method,
-            solver_rtol=case.solver.relative_tolerance,
-            solver_max_iterations=case.solver.max_iterations,
             neighbor_skin_m=0.6 * d,
         )
 

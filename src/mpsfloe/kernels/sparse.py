@@ -1,5 +1,4 @@
 """Parallel sparse kernels (CSR) for the pressure solver's V-cycle and CG."""
-import numpy as np
 from numba import njit, prange
 
 
