@@ -157,3 +157,23 @@ def test_floes_in_a_dam_break_surge_stay_rigid():
                 worst = max(worst, np.abs(dk - ref_d[k]).max() / ref_d[k].max())
     assert np.abs(sim.bodies.centroid_m - start).max() > 0.05  # the surge did move them
     assert worst < 1e-9
+
+
+def test_polygon_body_particles_fill_its_outline():
+    """A triangular body turned by 30 degrees: particles inside the outline, spaced d apart,
+    centroid at the lattice mean near the triangle's centroid, and fluid cleared around it."""
+    from matplotlib.path import Path as MplPath
+    from scipy.spatial import cKDTree
+    tri = [[0.25, 0.25], [0.35, 0.25], [0.30, 0.33]]
+    case, _ = load_case("floe_at_rest", [
+        f'bodies=[{{name="wedge", shape="polygon", vertices_m={tri}, angle_deg=30.0, specific_gravity=0.91}}]'])
+    sim = Simulation(case)
+    s = sim.particles
+    b = s.pos_m[s.kind == BODY]
+    assert len(b) > 15
+    assert MplPath(np.array(tri)).contains_points(b).all()
+    assert np.abs(sim.bodies.centroid_m[0] - b.mean(axis=0)).max() < 1e-12
+    assert np.abs(b.mean(axis=0) - np.mean(tri, axis=0)).max() < case.particles.spacing_m
+    assert cKDTree(b).query(b, k=2)[0][:, 1].min() > 0.999 * case.particles.spacing_m
+    fluid = s.pos_m[s.kind == FLUID]
+    assert cKDTree(b).query(fluid)[0].min() >= 0.75 * case.particles.spacing_m - 1e-12

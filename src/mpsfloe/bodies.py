@@ -98,12 +98,8 @@ def _lattice_body(b: BodyCfg, d: float):
         local = pts[contains(local_poly, pts)]
         if len(local) == 0:
             return None
-        mean = local.mean(axis=0)
-        local = local - mean
-        centre = mean @ rotation(angle).T
+        centre = local.mean(axis=0) @ rotation(angle).T
         outline = poly
-    if len(local) == 0:
-        return None
     return local - local.mean(axis=0), centre, angle, outline
 
 
@@ -112,7 +108,6 @@ class RigidBodies:
 
     def __init__(self, shapes: list[BodyShape], seed_update: bool, gravity_m_s2: np.ndarray,
                  spacing_m: float):
-        self.shapes = shapes
         self.count = len(shapes)
         self.names = [s.name for s in shapes]
         self.seed_update = seed_update
@@ -126,27 +121,11 @@ class RigidBodies:
         self.mass_kg_per_m = np.array([s.density_kg_m3 for s in shapes]) * area
         self.inertia_kg_m = np.array([s.density_kg_m3 * spacing_m ** 2 * (s.offsets_m ** 2).sum()
                                       for s in shapes])
-        self.start_centroid_m = self.centroid_m.copy()
-        self.start_angle_rad = self.angle_rad.copy()
         self.force_N_per_m = np.zeros((self.count, 2))
         self.torque_N = np.zeros(self.count)
         self._impulse = np.zeros((self.count, 2))
         self._angular_impulse = np.zeros(self.count)
         self._impulse_time = 0.0
-
-    # -- particles of the bodies
-    def particles(self):
-        """(pos, vel, offsets, body index) of all body particles in their initial state."""
-        pos, vel, off, idx = [], [], [], []
-        for k, s in enumerate(self.shapes):
-            q = s.offsets_m @ rotation(s.angle_rad).T
-            pos.append(s.centroid_m + q)
-            vel.append(s.velocity_m_s + s.omega_rad_s * np.column_stack([-q[:, 1], q[:, 0]]))
-            off.append(s.offsets_m)
-            idx.append(np.full(len(q), k))
-        if not pos:
-            return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, int)
-        return np.concatenate(pos), np.concatenate(vel), np.concatenate(off), np.concatenate(idx)
 
     def begin_step(self, s) -> None:
         """Remember the state at the start of the step: the rigid state, the particle
@@ -155,10 +134,11 @@ class RigidBodies:
         self._a0 = self.angle_rad.copy()
         self._v0 = self.velocity_m_s.copy()
         self._w0 = self.omega_rad_s.copy()
-        sel = np.flatnonzero(s.kind == BODY)
-        k = s.body[sel]
-        self._pos0 = s.pos_m[sel].copy()
-        self._arms = self._pos0 - body_means(self._pos0, k, self.count)[k]
+        # the particle order does not change within a step
+        self._sel = np.flatnonzero(s.kind == BODY)
+        self._k = s.body[self._sel]
+        self._pos0 = s.pos_m[self._sel].copy()
+        self._arms = self._pos0 - body_means(self._pos0, self._k, self.count)[self._k]
 
     def project(self, s, dt_s: float, final: bool) -> None:
         """Project every body's particles onto rigid motion (eqs. 6-9) and place them.
@@ -166,8 +146,7 @@ class RigidBodies:
         `final` marks the projection at the end of the step: it commits the new rigid
         state and accumulates the fluid impulse over the step.
         """
-        sel = np.flatnonzero(s.kind == BODY)
-        k = s.body[sel]
+        sel, k = self._sel, self._k
         T, omega = project_velocities(self._arms, s.vel_m_s[sel], k, self.count)
         new_angle = self._a0 + omega * dt_s
         if self.seed_update:
@@ -201,6 +180,20 @@ class RigidBodies:
         self._impulse[:] = 0.0
         self._angular_impulse[:] = 0.0
         self._impulse_time = 0.0
+
+
+def body_particles(shapes: list[BodyShape]):
+    """(pos, vel, offsets, body index) of all body particles in their initial state."""
+    if not shapes:
+        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, int)
+    pos, vel, off, idx = [], [], [], []
+    for k, s in enumerate(shapes):
+        q = s.offsets_m @ rotation(s.angle_rad).T
+        pos.append(s.centroid_m + q)
+        vel.append(s.velocity_m_s + s.omega_rad_s * np.column_stack([-q[:, 1], q[:, 0]]))
+        off.append(s.offsets_m)
+        idx.append(np.full(len(q), k))
+    return np.concatenate(pos), np.concatenate(vel), np.concatenate(off), np.concatenate(idx)
 
 
 def body_means(values, body, count):
@@ -238,8 +231,7 @@ def place_bodies(geometry, case: Case) -> list[BodyShape]:
         return shapes
     d = case.particles.spacing_m
     p = geometry.particles
-    rb = RigidBodies(shapes, False, np.zeros(2), d)
-    pos, vel, off, idx = rb.particles()
+    pos, vel, off, idx = body_particles(shapes)
     solid = p.kind != FLUID
     if solid.any():
         dist, _ = cKDTree(p.pos_m[solid]).query(pos)
