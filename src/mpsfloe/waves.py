@@ -1,0 +1,275 @@
+"""Wave theory for the piston wavemaker: target waves and the paddle motion that makes them.
+
+Pure functions of (depth h, height H, period T, g); no particles here. The paddle of a
+long wave follows the depth-averaged fluid velocity of the target wave (Goring 1978):
+
+    d xi / dt = c eta(xi, t) / (h + eta(xi, t))                                   (G1)
+
+so its total stroke is the integral of c eta / (h + eta) over the wave.
+
+* solitary wave (Boussinesq / Goring 1978):
+      eta = H sech^2(kappa (x - c t)),  kappa = sqrt(3 H / (4 h^3)),  c = sqrt(g (h + H)),
+      stroke S = 2 H / (kappa h) = sqrt(16 H h / 3)
+* cnoidal wave (first-order KdV theory, e.g. Svendsen 2006, ch. 11):
+      eta = eta_t + H cn^2(2 K(m) (x / L - t / T) | m)
+      L = sqrt(16 m h^3 / (3 H)) K(m)
+      c = sqrt(g h) [1 + H / (m h) (1 - m / 2 - 3 E(m) / (2 K(m)))],  T = L / c
+      eta_t = H / m (1 - m - E / K)   (the trough, so that the mean of eta is zero)
+  with K, E the complete elliptic integrals of the first and second kind of parameter m,
+  found from T and H. m -> 0 gives the linear sinusoid (H / 2) cos(2 pi theta); m -> 1
+  the solitary wave.
+  A *single wave of cnoidal form* (the seed's experiments) is one crest of that profile,
+  eta = H cn^2(2 K (t / T - 1/2) | m) for 0 <= t <= T at the paddle, zero before and after.
+* regular linear waves: omega^2 = g k tanh(k h), piston transfer function (Biesel 1951)
+      H / S = 2 (cosh 2kh - 1) / (sinh 2kh + 2kh)
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.interpolate import CubicSpline
+from scipy.optimize import brentq
+from scipy.special import ellipe, ellipj, ellipk
+
+BREAKING_H_OVER_h = 0.78   # McCowan's limit for a solitary wave in shallow water
+MICHE_STEEPNESS = 0.142    # Miche's limit H/L = 0.142 tanh(k h)
+
+
+# ----------------------------------------------------------------- solitary wave
+
+def solitary_kappa(height_m: float, depth_m: float) -> float:
+    """kappa = sqrt(3 H / (4 h^3)), the decay rate of the sech^2 profile (1/m)."""
+    return math.sqrt(3.0 * height_m / (4.0 * depth_m ** 3))
+
+
+def solitary_celerity(height_m: float, depth_m: float, g_m_s2: float = 9.81) -> float:
+    """c = sqrt(g (h + H)) (Goring 1978)."""
+    return math.sqrt(g_m_s2 * (depth_m + height_m))
+
+
+def solitary_elevation(x_m, t_s, height_m, depth_m, g_m_s2=9.81, x0_m=0.0):
+    """eta = H sech^2(kappa (x - x0 - c t)): the crest is at x0 at t = 0."""
+    k = solitary_kappa(height_m, depth_m)
+    c = solitary_celerity(height_m, depth_m, g_m_s2)
+    return height_m / np.cosh(k * (np.asarray(x_m) - x0_m - c * np.asarray(t_s))) ** 2
+
+
+def solitary_stroke(height_m: float, depth_m: float) -> float:
+    """Goring's total paddle stroke S = sqrt(16 H h / 3)."""
+    return math.sqrt(16.0 * height_m * depth_m / 3.0)
+
+
+# ----------------------------------------------------------------- cnoidal wave
+
+@dataclass(frozen=True)
+class Cnoidal:
+    """A first-order cnoidal wave: parameter m, wavelength, celerity, trough level."""
+    depth_m: float
+    height_m: float
+    period_s: float
+    m: float
+    wavelength_m: float
+    celerity_m_s: float
+    trough_m: float
+
+    @property
+    def K(self) -> float:
+        return float(ellipk(self.m))
+
+    def elevation(self, theta):
+        """eta(theta) = eta_t + H cn^2(2 K theta | m), theta = x / L - t / T."""
+        _, cn, _, _ = ellipj(2.0 * self.K * np.asarray(theta, dtype=float), self.m)
+        return self.trough_m + self.height_m * cn ** 2
+
+
+def cnoidal_wavelength(m: float, height_m: float, depth_m: float) -> float:
+    """L = sqrt(16 m h^3 / (3 H)) K(m)."""
+    return math.sqrt(16.0 * m * depth_m ** 3 / (3.0 * height_m)) * float(ellipk(m))
+
+
+def cnoidal_celerity(m: float, height_m: float, depth_m: float, g_m_s2: float = 9.81) -> float:
+    """c = sqrt(g h) [1 + H / (m h) (1 - m/2 - 3 E / (2 K))]."""
+    K, E = float(ellipk(m)), float(ellipe(m))
+    return math.sqrt(g_m_s2 * depth_m) * (1.0 + height_m / (m * depth_m) * (1.0 - 0.5 * m - 1.5 * E / K))
+
+
+def cnoidal_trough(m: float, height_m: float) -> float:
+    """eta_t = H / m (1 - m - E / K), the trough below still water."""
+    K, E = float(ellipk(m)), float(ellipe(m))
+    return height_m / m * (1.0 - m - E / K)
+
+
+def cnoidal_wave(height_m: float, period_s: float, depth_m: float, g_m_s2: float = 9.81) -> Cnoidal:
+    """The cnoidal wave of height H and period T in depth h: m solved from L(m) / c(m) = T.
+
+    m is searched as m = 1 - 10^-q, q in (1e-6, 15), on the physical branch: beyond the
+    shortest period the theory gives (at smaller m the celerity falls to zero and the
+    period rises again, which is not a wave of this depth). Raises ValueError when T is
+    shorter than that period (the wave is too short for cnoidal theory).
+    """
+    def period(q):
+        m = 1.0 - 10.0 ** (-q)
+        c = cnoidal_celerity(m, height_m, depth_m, g_m_s2)
+        return cnoidal_wavelength(m, height_m, depth_m) / c if c > 0 else math.inf
+
+    qs = np.linspace(1e-6, 15.0, 1501)
+    ts = np.array([period(q) for q in qs])
+    first = int(np.argmin(ts))
+    if not ts[first] <= period_s <= ts[-1]:
+        raise ValueError(f"no cnoidal wave of height {height_m:g} m and period {period_s:g} s in "
+                         f"{depth_m:g} m of water (cnoidal periods run from {ts[first]:.3g} s)")
+    i = first + int(np.flatnonzero(ts[first:] >= period_s)[0])
+    q = qs[first] if i == first else brentq(lambda q: period(q) - period_s, qs[i - 1], qs[i], xtol=1e-13)
+    m = 1.0 - 10.0 ** (-q)
+    return Cnoidal(depth_m, height_m, period_s, m, cnoidal_wavelength(m, height_m, depth_m),
+                   cnoidal_celerity(m, height_m, depth_m, g_m_s2), cnoidal_trough(m, height_m))
+
+
+def sinusoidal_limit(height_m: float, period_s: float, depth_m: float, g_m_s2: float = 9.81) -> Cnoidal:
+    """The m -> 0 limit of the cnoidal wave (cn -> cos): a sinusoid of height H with the
+    linear wavelength; used for a single wave that is too short for cnoidal theory."""
+    k = linear_wavenumber(period_s, depth_m, g_m_s2)
+    length = 2.0 * math.pi / k
+    return Cnoidal(depth_m, height_m, period_s, 0.0, length, length / period_s, -0.5 * height_m)
+
+
+def single_cnoidal_elevation(t_s, wave: Cnoidal):
+    """One crest of cnoidal form at the paddle: H cn^2(2K (t/T - 1/2) | m) on 0 <= t <= T."""
+    t = np.asarray(t_s, dtype=float)
+    _, cn, _, _ = ellipj(2.0 * wave.K * (t / wave.period_s - 0.5), wave.m)
+    return np.where((t >= 0) & (t <= wave.period_s), wave.height_m * cn ** 2, 0.0)
+
+
+# ----------------------------------------------------------------- linear waves
+
+def linear_wavenumber(period_s: float, depth_m: float, g_m_s2: float = 9.81) -> float:
+    """k from omega^2 = g k tanh(k h) (Newton iteration from the deep-water guess)."""
+    omega = 2.0 * math.pi / period_s
+    k = max(omega ** 2 / g_m_s2, omega / math.sqrt(g_m_s2 * depth_m))
+    for _ in range(100):
+        f = g_m_s2 * k * math.tanh(k * depth_m) - omega ** 2
+        df = g_m_s2 * (math.tanh(k * depth_m) + k * depth_m / math.cosh(k * depth_m) ** 2)
+        step = f / df
+        k -= step
+        if abs(step) < 1e-14 * k:
+            break
+    return k
+
+
+def biesel_piston_ratio(k_1_m: float, depth_m: float) -> float:
+    """H / S of a piston (Biesel 1951): 2 (cosh 2kh - 1) / (sinh 2kh + 2kh)."""
+    kh2 = 2.0 * k_1_m * depth_m
+    return 2.0 * (math.cosh(kh2) - 1.0) / (math.sinh(kh2) + kh2)
+
+
+def breaking_warning(height_m: float, depth_m: float, wavelength_m: float | None) -> str | None:
+    """A message when the requested wave breaks at the paddle, else None.
+
+    Limits: H / h > 0.78 (McCowan), or H / L > 0.142 tanh(2 pi h / L) (Miche).
+    """
+    if height_m / depth_m > BREAKING_H_OVER_h:
+        return (f"the requested wave (H/h = {height_m / depth_m:.2f}) exceeds the breaking limit "
+                f"H/h = {BREAKING_H_OVER_h} and will break at the paddle")
+    if wavelength_m is not None and wavelength_m > 0:
+        limit = MICHE_STEEPNESS * math.tanh(2.0 * math.pi * depth_m / wavelength_m)
+        if height_m / wavelength_m > limit:
+            return (f"the requested wave (H/L = {height_m / wavelength_m:.3f}) is steeper than "
+                    f"Miche's limit {limit:.3f} and will break at the paddle")
+    return None
+
+
+# ----------------------------------------------------------------- paddle motions
+
+@dataclass
+class PaddleMotion:
+    """A paddle displacement xi(t) (m, from rest) and velocity (m/s), held after the end."""
+    time_s: np.ndarray
+    displacement_m: np.ndarray
+    description: str
+    warning: str | None = None
+
+    def __post_init__(self):
+        self._spline = CubicSpline(self.time_s, self.displacement_m, bc_type="clamped"
+                                   if self.time_s.size > 3 else "not-a-knot")
+
+    @property
+    def stroke_m(self) -> float:
+        return float(self.displacement_m[-1] - self.displacement_m[0])
+
+    def displacement(self, t_s: float) -> float:
+        t = min(max(t_s, self.time_s[0]), self.time_s[-1])
+        return float(self._spline(t))
+
+    def velocity(self, t_s: float) -> float:
+        if t_s <= self.time_s[0] or t_s >= self.time_s[-1]:
+            return 0.0
+        return float(self._spline(t_s, 1))
+
+
+def goring_motion(eta_at, celerity_m_s: float, depth_m: float, t_end_s: float,
+                  samples: int = 2001) -> tuple[np.ndarray, np.ndarray]:
+    """Integrate eq. (G1) with eta given as eta_at(xi, t); returns (t, xi) samples."""
+    t = np.linspace(0.0, t_end_s, samples)
+    sol = solve_ivp(lambda tt, y: [celerity_m_s * eta_at(y[0], tt) / (depth_m + eta_at(y[0], tt))],
+                    (0.0, t_end_s), [0.0], t_eval=t, rtol=1e-10, atol=1e-12, max_step=t_end_s / 200)
+    return t, sol.y[0]
+
+
+def solitary_paddle(height_m: float, depth_m: float, g_m_s2: float = 9.81,
+                    extent: float = 3.8) -> PaddleMotion:
+    """Goring's paddle for a solitary wave: the crest passes the mid-stroke at t0, where
+    kappa (c t0 - S/2) = `extent` (sech^2(3.8) = 0.2 % of H); the motion lasts 2 t0."""
+    k = solitary_kappa(height_m, depth_m)
+    c = solitary_celerity(height_m, depth_m, g_m_s2)
+    stroke = solitary_stroke(height_m, depth_m)
+    t0 = (extent / k + 0.5 * stroke) / c
+
+    def eta(xi, t):
+        return height_m / math.cosh(k * (xi - 0.5 * stroke - c * (t - t0))) ** 2
+
+    t, xi = goring_motion(eta, c, depth_m, 2.0 * t0)
+    return PaddleMotion(t, xi, f"solitary wave H = {height_m:g} m in h = {depth_m:g} m "
+                        f"(stroke {stroke:.4f} m)",
+                        breaking_warning(height_m, depth_m, None))
+
+
+def cnoidal_paddle(height_m: float, period_s: float, depth_m: float,
+                   g_m_s2: float = 9.81) -> PaddleMotion:
+    """The paddle for a single wave of cnoidal form: eq. (G1) with eta the single crest
+    at the paddle and the wave's own celerity L / T. A period too short for cnoidal
+    theory takes its m -> 0 limit, one sinusoidal crest with the linear celerity."""
+    try:
+        wave = cnoidal_wave(height_m, period_s, depth_m, g_m_s2)
+        form = f"m = 1 - {1 - wave.m:.3g}"
+        note = None
+    except ValueError as exc:
+        wave = sinusoidal_limit(height_m, period_s, depth_m, g_m_s2)
+        form = "m -> 0, sinusoidal crest"
+        note = f"{exc}; the single wave takes the sinusoidal (m -> 0) limit"
+    t, xi = goring_motion(lambda xi, tt: float(single_cnoidal_elevation(tt, wave)),
+                          wave.celerity_m_s, depth_m, period_s)
+    warning = breaking_warning(height_m, depth_m, wave.wavelength_m)
+    if note:
+        warning = f"{note}; {warning}" if warning else note
+    return PaddleMotion(t, xi, f"single cnoidal wave H = {height_m:g} m, T = {period_s:g} s in "
+                        f"h = {depth_m:g} m ({form}, L = {wave.wavelength_m:.3f} m, "
+                        f"c = {wave.celerity_m_s:.3f} m/s, stroke {xi[-1]:.4f} m)", warning)
+
+
+def regular_paddle(height_m: float, period_s: float, depth_m: float, duration_s: float,
+                   ramp_periods: float = 2.0, g_m_s2: float = 9.81) -> PaddleMotion:
+    """Regular linear waves: xi = (S/2) r(t) sin(omega t), S from Biesel's transfer
+    function, r a half-cosine ramp over `ramp_periods` periods."""
+    k = linear_wavenumber(period_s, depth_m, g_m_s2)
+    stroke = height_m / biesel_piston_ratio(k, depth_m)
+    omega = 2.0 * math.pi / period_s
+    t = np.linspace(0.0, duration_s, max(int(duration_s / period_s * 64), 64) + 1)
+    ramp = np.where(t < ramp_periods * period_s,
+                    0.5 * (1.0 - np.cos(np.pi * t / (ramp_periods * period_s))), 1.0)
+    return PaddleMotion(t, 0.5 * stroke * ramp * np.sin(omega * t),
+                        f"regular waves H = {height_m:g} m, T = {period_s:g} s in h = {depth_m:g} m "
+                        f"(L = {2 * math.pi / k:.3f} m, stroke {stroke:.4f} m)",
+                        breaking_warning(height_m, depth_m, 2.0 * math.pi / k))

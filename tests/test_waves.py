@@ -1,0 +1,93 @@
+"""Wave theory of the paddle (mpsfloe.waves) against closed-form results."""
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from mpsfloe import waves
+
+
+def test_goring_stroke_of_the_solitary_paddle():
+    for H, h in [(0.06, 0.2), (0.02, 0.5), (0.1, 0.3)]:
+        motion = waves.solitary_paddle(H, h)
+        # the motion is cut where sech^2 = 0.2 %: tanh(3.8) = 0.999 of the full stroke
+        assert motion.stroke_m == pytest.approx(math.sqrt(16 * H * h / 3), rel=2e-3)
+        assert motion.velocity(0.0) == 0.0 and motion.velocity(motion.time_s[-1] + 1) == 0.0
+        # the paddle moves with the wave's depth-averaged velocity c eta / (h + eta) at mid-stroke
+        t_mid = 0.5 * motion.time_s[-1]
+        c = waves.solitary_celerity(H, h)
+        assert motion.velocity(t_mid) == pytest.approx(c * H / (h + H), rel=1e-3)
+
+
+def test_cnoidal_period_and_stroke_integral():
+    H, T, h = 0.04, 2.0, 0.2
+    wave = waves.cnoidal_wave(H, T, h)
+    assert wave.wavelength_m / wave.celerity_m_s == pytest.approx(T, rel=1e-9)
+    # the mean of eta over a wavelength is zero (the trough level is right)
+    theta = np.linspace(0, 1, 20001)
+    assert abs(np.trapezoid(wave.elevation(theta), theta)) < 1e-6 * H
+    assert wave.elevation(0.0) - wave.elevation(0.5) == pytest.approx(H, rel=1e-9)
+    motion = waves.cnoidal_paddle(H, T, h)
+
+    def flux(t):
+        eta = float(waves.single_cnoidal_elevation(t, wave))
+        return wave.celerity_m_s * eta / (h + eta)
+
+    stroke, _ = quad(flux, 0.0, T, limit=200)
+    assert motion.stroke_m == pytest.approx(stroke, rel=1e-6)
+
+
+def test_cnoidal_tends_to_the_sinusoid_as_m_goes_to_zero():
+    H = 0.01
+    m = 1e-6
+    wave = waves.Cnoidal(0.5, H, 1.0, m, 1.0, 1.0, waves.cnoidal_trough(m, H))
+    theta = np.linspace(0, 1, 101)
+    assert np.abs(wave.elevation(theta) - 0.5 * H * np.cos(2 * np.pi * theta)).max() < 1e-5 * H
+
+
+def test_cnoidal_tends_to_the_solitary_wave_as_m_goes_to_one():
+    H, h = 0.05, 0.2
+    m = 1.0 - 1e-14
+    length = waves.cnoidal_wavelength(m, H, h)
+    wave = waves.Cnoidal(h, H, 1.0, m, length, 1.0, waves.cnoidal_trough(m, H))
+    x = np.linspace(-1.0, 1.0, 201)
+    solitary = waves.solitary_elevation(x, 0.0, H, h)
+    # the shape above the trough is the solitary wave; the trough itself vanishes like -H / K
+    assert np.abs(wave.elevation(x / length) - wave.trough_m - solitary).max() < 1e-3 * H
+    assert wave.trough_m == pytest.approx(-H / wave.K, rel=0.1)
+    # the celerity approaches the solitary wave's first-order sqrt(g h) (1 + H / 2h) from
+    # below, the gap closing like (H / h) 3 / (2 K) (K grows only like ln(4 / sqrt(1 - m)))
+    c_limit = math.sqrt(9.81 * h) * (1 + H / (2 * h))
+    gaps = [c_limit - waves.cnoidal_celerity(1 - 10.0 ** -q, H, h) for q in (4, 8, 14)]
+    assert gaps[0] > gaps[1] > gaps[2] > 0
+    assert gaps[2] < math.sqrt(9.81 * h) * H / h * 1.5 / wave.K * 1.01
+
+
+def test_short_single_wave_takes_the_sinusoidal_limit():
+    motion = waves.cnoidal_paddle(0.21, 1.0, 0.5)   # the seed's spilling case: no cnoidal m
+    assert "sinusoidal" in motion.description and motion.warning
+    k = waves.linear_wavenumber(1.0, 0.5)
+    c = 2 * math.pi / k / 1.0
+    stroke, _ = quad(lambda t: c * 0.21 * math.sin(math.pi * t) ** 2
+                     / (0.5 + 0.21 * math.sin(math.pi * t) ** 2), 0, 1)
+    assert motion.stroke_m == pytest.approx(stroke, rel=1e-6)
+
+
+def test_linear_dispersion_and_biesel_limits():
+    for T, h in [(1.0, 0.5), (2.0, 0.2), (5.0, 10.0)]:
+        k = waves.linear_wavenumber(T, h)
+        assert 9.81 * k * math.tanh(k * h) == pytest.approx((2 * math.pi / T) ** 2, rel=1e-12)
+    assert waves.biesel_piston_ratio(50.0, 1.0) == pytest.approx(2.0, rel=1e-9)     # deep water
+    assert waves.biesel_piston_ratio(1e-3, 1.0) == pytest.approx(1e-3, rel=1e-3)    # shallow: kh
+    motion = waves.regular_paddle(0.05, 1.5, 0.3, duration_s=10.0)
+    k = waves.linear_wavenumber(1.5, 0.3)
+    amplitude = np.abs(motion.displacement_m[motion.time_s > 3.0]).max()
+    assert 2 * amplitude == pytest.approx(0.05 / waves.biesel_piston_ratio(k, 0.3), rel=1e-3)
+
+
+def test_breaking_warnings():
+    assert waves.breaking_warning(0.16, 0.2, None)            # H/h = 0.8
+    assert waves.breaking_warning(0.06, 0.2, None) is None
+    assert waves.breaking_warning(0.1, 1.0, 0.5)               # H/L = 0.2
+    assert waves.solitary_paddle(0.06, 0.2).warning is None
