@@ -257,11 +257,7 @@ def place_bodies(geometry, case: Case) -> list[BodyShape]:
     density = np.array([shapes[k].density_kg_m3 for k in idx])
     added = Particles.from_arrays(pos, np.full(len(pos), BODY), density, body=idx, vel_m_s=vel,
                                   offset_m=off)
-    merged = {name: np.concatenate([getattr(p, name), getattr(added, name)])
-              for name in ("pos_m", "vel_m_s", "density_kg_m3", "kind", "body", "offset_m")}
-    geometry.particles = Particles.from_arrays(merged["pos_m"], merged["kind"], merged["density_kg_m3"],
-                                               body=merged["body"], vel_m_s=merged["vel_m_s"],
-                                               offset_m=merged["offset_m"])
+    geometry.particles = p.concatenated(added)
     for s in shapes:
         geometry.outlines.append((s.name, s.outline_m))
     return shapes

@@ -57,9 +57,12 @@ def cmd_cases() -> int:
 
 def cmd_check(args) -> int:
     from mpsfloe.bodies import place_bodies
+    from mpsfloe.boundaries import place_boundaries
     from mpsfloe.geometry import build_geometry
     case = _load(args.case, args.set)
     geo = _build(case, build_geometry)
+    _, _, notes = _build(case, lambda c: place_boundaries(geo, c, c.fluid.gravity_m_s2, c.time.end_time_s))
+    geo.warnings.extend(notes)
     _build(case, lambda c: place_bodies(geo, c))
     for w in geo.warnings:
         print(f"warning: {w}", file=sys.stderr)

@@ -96,6 +96,7 @@ class TimeCfg(Strict):
 class OutputCfg(Strict):
     interval_s: Positive = 0.05
     body_interval_s: Positive = 0.01
+    gauge_interval_s: Positive = 0.01
     vtu: bool = True
     sort_interval_steps: Annotated[int, Field(ge=1)] = 10
 
@@ -186,7 +187,80 @@ class BodiesCfg(Strict):
     fluid_clearance_d: Annotated[float, Field(gt=0, le=2)] = 0.75
 
 
+class WavemakerCfg(Strict):
+    """A piston wavemaker: a vertical wall (wall and dummy rows) whose face is at x_m at
+    rest and moves by xi(t). wave: "solitary" (Goring 1978; height_m), "cnoidal" (one
+    wave of cnoidal form; height_m, period_s), "regular" (linear waves through Biesel's
+    transfer function; height_m, period_s, ramp_periods), "timeseries" (a CSV file of
+    time_s, displacement_m), or "still" (the paddle stays put). depth_m is the still-water
+    depth at the paddle; the wave starts at start_time_s."""
+    x_m: Finite
+    y_min_m: Finite
+    y_max_m: Finite
+    depth_m: Positive
+    wave: Literal["solitary", "cnoidal", "regular", "timeseries", "still"]
+    height_m: Positive | None = None
+    period_s: Positive | None = None
+    ramp_periods: Annotated[float, Field(ge=0)] = 2.0
+    file: str | None = None
+    start_time_s: NonNegative = 0.0
+
+    @model_validator(mode="after")
+    def _complete(self):
+        if self.y_max_m <= self.y_min_m:
+            raise ValueError("y_max_m must be larger than y_min_m")
+        need = {"solitary": ("height_m",), "cnoidal": ("height_m", "period_s"),
+                "regular": ("height_m", "period_s"), "timeseries": ("file",), "still": ()}[self.wave]
+        missing = [k for k in need if getattr(self, k) is None]
+        if missing:
+            raise ValueError(f"wave = \"{self.wave}\" needs {', '.join(missing)}")
+        if self.depth_m > self.y_max_m - self.y_min_m:
+            raise ValueError("depth_m is deeper than the paddle is high (y_max_m - y_min_m)")
+        return self
+
+
+class InflowCfg(Strict):
+    """A soluble moving wall (Gotoh et al. 2001): a block of `rows` wall rows behind the
+    section x_m, spanning y_min_m to y_min_m + depth_m, advancing at velocity_m_s (uniform)
+    or at the speeds of `profile` ([[y_m, u_m_s], ...], interpolated in y). Its particles
+    turn into fluid as they cross x_m; new rows are added behind it."""
+    x_m: Finite
+    y_min_m: Finite
+    depth_m: Positive
+    velocity_m_s: Positive | None = None
+    profile: Annotated[list[tuple[Finite, Annotated[float, Field(gt=0, allow_inf_nan=False)]]],
+                       Field(min_length=2)] | None = None
+    rows: Annotated[int, Field(ge=2, le=20)] | None = None
+
+    @model_validator(mode="after")
+    def _one_velocity(self):
+        if (self.velocity_m_s is None) == (self.profile is None):
+            raise ValueError("give exactly one of velocity_m_s and profile")
+        if self.profile is not None and any(b[0] <= a[0] for a, b in zip(self.profile, self.profile[1:])):
+            raise ValueError("profile heights y_m must increase")
+        return self
+
+
+class GaugeCfg(Strict):
+    """A gauge at x_m: free-surface elevation and discharge there; with y_m, also the
+    pressure at (x_m, y_m)."""
+    name: str = ""
+    x_m: Finite
+    y_m: Finite | None = None
+
+
+class FluidRectangle(Rectangle):
+    """A rectangle of water; velocity_m_s is its initial velocity."""
+    velocity_m_s: Point = (0.0, 0.0)
+
+
+class FluidPolygon(Polygon):
+    """A polygon of water; velocity_m_s is its initial velocity."""
+    velocity_m_s: Point = (0.0, 0.0)
+
+
 Region = Annotated[Union[Rectangle, Polygon], Field(discriminator="type")]
+FluidRegion = Annotated[Union[FluidRectangle, FluidPolygon], Field(discriminator="type")]
 Solid = Annotated[Union[Rectangle, Polygon, Tank], Field(discriminator="type")]
 
 
@@ -199,10 +273,14 @@ class Case(Strict):
     solver: SolverCfg = SolverCfg()
     time: TimeCfg
     output: OutputCfg = OutputCfg()
-    fluid_regions: Annotated[list[Region], Field(min_length=1)]
+    fluid_regions: Annotated[list[FluidRegion], Field(min_length=1)]
     solids: list[Solid] = []
     bodies: list[BodyCfg] = []
     body_model: BodiesCfg = BodiesCfg()
+    wavemaker: WavemakerCfg | None = None
+    inflow: InflowCfg | None = None
+    sinks: list[Region] = []
+    gauges: list[GaugeCfg] = []
 
     @model_validator(mode="after")
     def _inside(self):
@@ -225,6 +303,30 @@ class Case(Strict):
             for x, y in body_outline_points(b):
                 if not (d.x_min_m - eps <= x <= d.x_max_m + eps and d.y_min_m - eps <= y <= d.y_max_m + eps):
                     raise ValueError(f"bodies.{k} ({b.name or 'body'}) lies outside the domain")
+        for k, r in enumerate(self.sinks):
+            x0, x1, y0, y1 = r.bbox()
+            if x0 < d.x_min_m - eps or x1 > d.x_max_m + eps or y0 < d.y_min_m - eps or y1 > d.y_max_m + eps:
+                raise ValueError(f"sinks.{k} ({r.name or r.type}) lies outside the domain")
+        for k, g in enumerate(self.gauges):
+            if not d.x_min_m <= g.x_m <= d.x_max_m or (g.y_m is not None and not d.y_min_m <= g.y_m <= d.y_max_m):
+                raise ValueError(f"gauges.{k} ({g.name or 'gauge'}) lies outside the domain")
+        w = self.wavemaker
+        if w is not None:
+            if not d.x_min_m < w.x_m < d.x_max_m:
+                raise ValueError("wavemaker.x_m lies outside the domain")
+            if w.y_min_m < d.y_min_m - eps or w.y_max_m > d.y_max_m + eps:
+                raise ValueError("the wavemaker (y_min_m to y_max_m) reaches outside the domain")
+        inf = self.inflow
+        if inf is not None:
+            rows = inf.rows or self.inflow_rows
+            if inf.x_m - rows * self.particles.spacing_m < d.x_min_m - eps or inf.x_m > d.x_max_m:
+                raise ValueError(f"the inflow block ({rows} rows behind inflow.x_m) reaches outside "
+                                 "the domain: move inflow.x_m downstream or the domain's x_min_m upstream")
+            if inf.y_min_m < d.y_min_m - eps or inf.y_min_m + inf.depth_m > d.y_max_m + eps:
+                raise ValueError("the inflow (y_min_m to y_min_m + depth_m) reaches outside the domain")
+            if inf.profile is not None and (inf.profile[0][0] > inf.y_min_m + eps
+                                            or inf.profile[-1][0] < inf.y_min_m + inf.depth_m - eps):
+                raise ValueError("inflow.profile must span y_min_m to y_min_m + depth_m")
         if self.output.body_interval_s > 0.01 + 1e-12 and self.bodies:
             raise ValueError("output.body_interval_s must be at most 0.01 s (100 samples per second)")
         if self.mps.radius_laplacian_d < self.mps.radius_number_density_d:
@@ -243,6 +345,15 @@ class Case(Strict):
             raise ValueError(f"particles.wall_rows + particles.dummy_rows = {rows} is thinner than the "
                              f"Laplacian radius ({self.mps.radius_laplacian_d:g} d): walls need more rows")
         return self
+
+    @property
+    def inflow_rows(self) -> int:
+        """Rows of the inflow block: a full Laplacian neighbourhood, plus the two rows a
+        layer may be short of between rebuilds."""
+        if self.inflow is not None and self.inflow.rows is not None:
+            return self.inflow.rows
+        import math
+        return int(math.ceil(self.mps.radius_laplacian_d)) + 2
 
     @property
     def wall_margin_m(self) -> float:
@@ -359,4 +470,7 @@ def load_case(name_or_path: str, overrides: list[str] = ()) -> tuple[Case, dict]
     for text in overrides:
         keys, value = parse_override(text)
         apply_override(data, keys, value, text)
+    wave_file = data.get("wavemaker", {}).get("file") if isinstance(data.get("wavemaker"), dict) else None
+    if isinstance(wave_file, str) and not Path(wave_file).is_absolute():
+        data["wavemaker"]["file"] = str((path.parent / wave_file).resolve())  # relative to the case file
     return validate_case(data, str(path)), data

@@ -121,8 +121,11 @@ def build_geometry(case: Case) -> Geometry:
     wall, dummy = classify_solid(solid.reshape(lat.shape), open_.reshape(lat.shape),
                                  case.particles.wall_rows, case.particles.dummy_rows)
     fluid = np.zeros(len(pts), bool)
-    for r in case.fluid_regions:
-        fluid |= region_mask(r, pts)
+    velocity = np.zeros((len(pts), 2))
+    for r in case.fluid_regions:   # a later region's velocity wins where regions overlap
+        inside = region_mask(r, pts)
+        fluid |= inside
+        velocity[inside] = r.velocity_m_s
     fluid &= open_
     if not fluid.any():
         raise ValueError("the fluid regions hold no particle at this spacing "
@@ -132,5 +135,6 @@ def build_geometry(case: Case) -> Geometry:
                            np.full(dummy.sum(), DUMMY)])
     pos = np.concatenate([pts[fluid], pts[wall], pts[dummy]])
     density = np.full(len(pos), case.fluid.density_kg_m3)
-    particles = Particles.from_arrays(pos, kind, density)
+    vel = np.concatenate([velocity[fluid], np.zeros((wall.sum() + dummy.sum(), 2))])
+    particles = Particles.from_arrays(pos, kind, density, vel_m_s=vel)
     return Geometry(particles=particles, outlines=outlines, warnings=geo_warnings)

@@ -12,10 +12,14 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from mpsfloe.bodies import RigidBodies, place_bodies
+from mpsfloe.boundaries import in_sinks, place_boundaries
+from mpsfloe.gauges import Gauges
 from mpsfloe.config import Case
 from mpsfloe.geometry import Geometry, build_geometry
-from mpsfloe.output.series import BodySeries
+from mpsfloe.output.series import (BODY_COLUMNS, GAUGE_COLUMNS, INFLOW_COLUMNS, PADDLE_COLUMNS,
+                                   CsvSeries, body_rows)
 from mpsfloe.kernels.neighbors import NeighborList
+from mpsfloe.kernels.operators import number_density
 from mpsfloe.model import Model
 from mpsfloe.output.files import atomic_write_json
 from mpsfloe.output.vtk import PvdSeries, write_vtu
@@ -96,31 +100,45 @@ class Simulation:
     def __init__(self, case: Case, out_dir: Path | None = None, end_time_s: float | None = None):
         self.case = case
         self.model = Model.from_case(case)
+        self.end_time_s = end_time_s if end_time_s is not None else case.time.end_time_s
         self.geometry: Geometry = build_geometry(case)
+        self.paddle, self.inflow, notes = place_boundaries(self.geometry, case, case.fluid.gravity_m_s2,
+                                                           self.end_time_s)
+        self.geometry.warnings.extend(notes)
         shapes = place_bodies(self.geometry, case)
         self.particles: Particles = self.geometry.particles
         self.bodies = RigidBodies(shapes, case.body_model.rigid_update == "seed",
                                   self.model.gravity_m_s2, case.particles.spacing_m)
-        self.end_time_s = end_time_s if end_time_s is not None else case.time.end_time_s
+        self.gauges = Gauges(case.gauges, case.particles.spacing_m, self.model.re_nd_m, self.model.n0_nd)
         self.out_dir = Path(out_dir) if out_dir is not None else None
         dom, m = case.domain, case.wall_margin_m + 2 * case.particles.spacing_m
         self.nlist = NeighborList((dom.x_min_m - m, dom.y_min_m - m),
                                   (dom.x_max_m - dom.x_min_m + 2 * m, dom.y_max_m - dom.y_min_m + 2 * m),
                                   self.model.list_radius_m, self.model.neighbor_skin_m)
+        self.nlist.build(self.particles.pos_m)   # the initial number density, for gauges and output
+        self.particles.number_density = number_density(self.particles.pos_m, self.nlist.ptr,
+                                                       self.nlist.idx, self.model.re_nd_m)
         self.solver = PressureSolver(case.solver.method, case.solver.relative_tolerance,
                                      case.solver.max_iterations)
         self.timer = PhaseTimer()
         self.time_s = 0.0
         self.steps = 0
-        self.removed = 0
+        self.removed = {"sink": 0, "left_domain": 0}
         self.ppe_iterations: list[int] = []
         self.dts: list[float] = []
         self.pvd = PvdSeries(self.out_dir / "particles.pvd") if self.out_dir and case.output.vtu else None
         self.snapshots = Schedule(case.output.interval_s)
         self.initial_counts = self.particles.counts_by_kind()
         self.body_samples = Schedule(case.output.body_interval_s)
-        self.body_series = (BodySeries(self.out_dir / "bodies.csv")
-                            if self.out_dir is not None and self.bodies.count else None)
+        self.gauge_samples = Schedule(case.output.gauge_interval_s)
+        self.series: dict[str, CsvSeries] = {}
+        if self.out_dir is not None:
+            for name, columns, wanted in (("bodies", BODY_COLUMNS, self.bodies.count > 0),
+                                          ("gauges", GAUGE_COLUMNS, self.gauges.count > 0),
+                                          ("paddle", PADDLE_COLUMNS, self.paddle is not None),
+                                          ("inflow", INFLOW_COLUMNS, self.inflow is not None)):
+                if wanted:
+                    self.series[name] = CsvSeries(self.out_dir / f"{name}.csv", columns)
 
     # -- time step control
     def choose_dt(self) -> float:
@@ -133,7 +151,8 @@ class Simulation:
             dt = t.max_dt_s if vmax == 0 else min(t.max_dt_s, t.courant * self.model.spacing_m / vmax)
         # land exactly on the next output time without a step shorter than dt/2
         target = min(self.snapshots.next_s, self.end_time_s,
-                     self.body_samples.next_s if self.bodies.count else math.inf)
+                     self.body_samples.next_s if self.bodies.count else math.inf,
+                     self.gauge_samples.next_s if self.samples_gauges else math.inf)
         remaining = target - self.time_s
         if remaining > 0:
             dt = remaining / math.ceil(remaining / dt - 1e-9)
@@ -157,19 +176,63 @@ class Simulation:
                            "left the domain; enlarge the domain")
         if out.any():
             if dom.on_exit == "remove":
-                self.removed += int(out.sum())
+                self.removed["left_domain"] += int(out.sum())
                 s.keep(~out)
             else:
                 raise RunError(f"step {self.steps}, t = {self.time_s:.4f} s: {int(out.sum())} particles "
                                f"left the domain (ids {s.id[out][:5].tolist()}); enlarge the domain "
                                "or set domain.on_exit = \"remove\"")
 
+    @property
+    def samples_gauges(self) -> bool:
+        return self.gauges.count > 0 or self.paddle is not None or self.inflow is not None
+
+    def _write(self, name: str, rows: list[dict]) -> None:
+        if name in self.series:
+            self.series[name].append(rows)
+
     def sample_bodies(self) -> None:
         if self.bodies.count:
             self.bodies.sample_forces()
-            if self.body_series is not None:
-                self.body_series.append(self.time_s, self.bodies)
+            self._write("bodies", body_rows(self.time_s, self.bodies))
         self.body_samples.advance()
+
+    def sample_gauges(self) -> None:
+        """gauges.csv, paddle.csv and inflow.csv rows of this time."""
+        t = self.time_s
+        if self.gauges.count:
+            self._write("gauges", self.gauges.sample(self.particles, t))
+        if self.paddle is not None:
+            self._write("paddle", [{"time_s": t, "displacement_m": self.paddle.displacement_m,
+                                    "velocity_m_s": self.paddle.velocity_m_s,
+                                    "force_N_per_m": self.paddle.force_N_per_m(self.particles)}])
+        if self.inflow is not None:
+            self._write("inflow", [{"time_s": t, "discharge_m2_s": self.inflow.sample_discharge(t),
+                                    "target_discharge_m2_s": self.inflow.target_discharge_m2_s,
+                                    "converted_particles": self.inflow.converted}])
+        self.gauge_samples.advance()
+
+    def move_boundaries(self, dt_s: float) -> None:
+        """Moving walls to their place at t + dt: the paddle, the inflow block."""
+        if self.paddle is not None:
+            self.paddle.move(self.particles, self.time_s + dt_s)
+        if self.inflow is not None:
+            self.inflow.move(self.particles, dt_s)
+
+    def rebuild_particles(self) -> None:
+        """Remove particles in sinks, add the inflow's new rows, re-sort by cell; then a
+        fresh neighbour list and preconditioner (the system's size and order changed)."""
+        s = self.particles
+        t0 = time.perf_counter()
+        keep = ~in_sinks(self.case, s) if self.case.sinks else np.ones(s.count, bool)
+        self.removed["sink"] += int((~keep).sum())
+        added = self.inflow.new_rows(s) if self.inflow is not None else None
+        t1 = time.perf_counter()
+        self.timer.seconds["boundaries"] += t1 - t0
+        s.rebuild(keep, added, self.nlist.cells)
+        self.nlist.build(s.pos_m)
+        self.solver.invalidate()
+        self.timer.seconds["search"] += time.perf_counter() - t1
 
     def write_snapshot(self) -> None:
         if self.pvd is not None:
@@ -180,6 +243,9 @@ class Simulation:
 
     def step(self) -> None:
         dt = self.choose_dt()
+        t0 = time.perf_counter()
+        self.move_boundaries(dt)
+        self.timer.seconds["boundaries"] += time.perf_counter() - t0
         try:
             info = advance(self.particles, self.model, self.nlist, self.solver, dt, self.timer,
                            self.bodies)
@@ -191,10 +257,9 @@ class Simulation:
         self.dts.append(dt)
         self.ppe_iterations.append(info.ppe_iterations)
         self.check_state()
-        if self.steps % self.case.output.sort_interval_steps == 0:
-            self.particles.permute(self.nlist.cell_order(self.particles.pos_m))
-            self.nlist.build(self.particles.pos_m)
-            self.solver.invalidate()
+        if (self.steps % self.case.output.sort_interval_steps == 0
+                or (self.inflow is not None and self.inflow.rows_overdue())):
+            self.rebuild_particles()
 
     def run(self, progress: bool = False) -> dict:
         """Advance to the end time, writing outputs on schedule; return the summary."""
@@ -204,6 +269,8 @@ class Simulation:
                 atomic_write_json(self.out_dir / "case.json", self.case.model_dump(mode="json"))
             self.write_snapshot()
             self.sample_bodies()
+            if self.samples_gauges:
+                self.sample_gauges()
             t0 = time.perf_counter()
             try:
                 while self.time_s < self.end_time_s - 1e-12:
@@ -212,6 +279,8 @@ class Simulation:
                         self.write_snapshot()
                     if self.body_samples.due(self.time_s):
                         self.sample_bodies()
+                    if self.samples_gauges and self.gauge_samples.due(self.time_s):
+                        self.sample_gauges()
                     wall = time.perf_counter() - t0
                     rate = self.steps / wall if wall > 0 else 0.0
                     eta = wall / self.time_s * (self.end_time_s - self.time_s) if self.time_s > 0 else 0.0
@@ -219,8 +288,8 @@ class Simulation:
                                self.ppe_iterations[-1], eta)
             finally:
                 bar.close()
-                if self.body_series is not None:
-                    self.body_series.close()
+                for series in self.series.values():
+                    series.close()
             self.wall_s = time.perf_counter() - t0
         summary = self.summary()
         if self.out_dir is not None:
@@ -252,5 +321,12 @@ class Simulation:
             "snapshots": self.snapshots.count,
             "bodies": self.bodies.count,
             "body_samples": self.body_samples.count if self.bodies.count else 0,
+            "gauge_samples": self.gauge_samples.count if self.samples_gauges else 0,
+            "inflow": None if self.inflow is None else {
+                "converted_particles": self.inflow.converted,
+                "target_discharge_m2_s": self.inflow.target_discharge_m2_s},
+            "paddle": None if self.paddle is None else {
+                "motion": self.paddle.motion.description,
+                "stroke_m": self.paddle.motion.stroke_m},
             "kind_codes": {str(k): v for k, v in KIND_NAMES.items()},
         }

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 FLUID, WALL, DUMMY, INFLOW_WALL, PADDLE, BODY = 0, 1, 2, 3, 4, 5
+MOVER_NONE, MOVER_PADDLE, MOVER_INFLOW = 0, 1, 2
 KIND_NAMES = {FLUID: "fluid", WALL: "wall", DUMMY: "dummy",
               INFLOW_WALL: "inflow_wall", PADDLE: "paddle", BODY: "body"}
 
@@ -31,7 +32,12 @@ class Particles:
     pos_m, vel_m_s: (N, 2); pressure_Pa, number_density, density_kg_m3: (N,);
     kind: (N,) int8 code (module docstring); body: (N,) int32, the body number or -1;
     id: (N,) int64, persistent over the particle's life; offset_m: (N, 2), a body
-    particle's position in its body's frame (zero elsewhere).
+    particle's position in its body's frame (zero elsewhere); mover: (N,) int8, which
+    moving boundary carries a wall or dummy particle (MOVER_* codes, 0 for none).
+
+    The set grows (inflow rows) and shrinks (sinks) only in `rebuild`, which the
+    simulation calls every few steps together with the re-sort by cell, so adding and
+    removing particles costs no reallocation beyond the re-sort's own.
     """
 
     pos_m: np.ndarray
@@ -43,6 +49,7 @@ class Particles:
     body: np.ndarray
     id: np.ndarray
     offset_m: np.ndarray
+    mover: np.ndarray
     next_id: int = field(default=0)
 
     @property
@@ -51,7 +58,7 @@ class Particles:
 
     @classmethod
     def from_arrays(cls, pos_m, kind, density_kg_m3, body=None, vel_m_s=None,
-                    offset_m=None) -> "Particles":
+                    offset_m=None, mover=None, first_id: int = 0) -> "Particles":
         n = pos_m.shape[0]
         return cls(
             pos_m=np.ascontiguousarray(pos_m, dtype=np.float64),
@@ -61,9 +68,10 @@ class Particles:
             density_kg_m3=np.ascontiguousarray(density_kg_m3, dtype=np.float64),
             kind=np.ascontiguousarray(kind, dtype=np.int8),
             body=np.full(n, -1, np.int32) if body is None else np.ascontiguousarray(body, dtype=np.int32),
-            id=np.arange(n, dtype=np.int64),
+            id=np.arange(first_id, first_id + n, dtype=np.int64),
             offset_m=np.zeros((n, 2)) if offset_m is None else np.ascontiguousarray(offset_m, dtype=np.float64),
-            next_id=n,
+            mover=np.zeros(n, np.int8) if mover is None else np.ascontiguousarray(mover, dtype=np.int8),
+            next_id=first_id + n,
         )
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -78,10 +86,34 @@ class Particles:
         """Remove the particles where `mask` is False (their ids are never reused)."""
         self.permute(np.flatnonzero(mask))
 
+    def concatenated(self, other: "Particles") -> "Particles":
+        """A new set of this one followed by `other`, ids renumbered from 0 (for setup)."""
+        merged = {name: np.concatenate([getattr(self, name), getattr(other, name)])
+                  for name in ARRAY_FIELDS}
+        n = merged["pos_m"].shape[0]
+        merged["id"] = np.arange(n, dtype=np.int64)
+        return Particles(**merged, next_id=n)
+
+    def new_ids(self, count: int) -> int:
+        """Reserve `count` fresh ids; returns the first."""
+        first = self.next_id
+        self.next_id += count
+        return first
+
+    def rebuild(self, keep: np.ndarray, added: "Particles | None", order_key) -> None:
+        """One pass that drops the particles where `keep` is False, appends `added`
+        (whose ids come from new_ids) and sorts everything by order_key(pos_m)."""
+        arrays = {name: getattr(self, name)[keep] for name in ARRAY_FIELDS}
+        if added is not None and added.count:
+            arrays = {name: np.concatenate([arrays[name], getattr(added, name)]) for name in ARRAY_FIELDS}
+        order = np.argsort(order_key(arrays["pos_m"]), kind="stable")
+        for name in ARRAY_FIELDS:
+            setattr(self, name, np.ascontiguousarray(arrays[name][order]))
+
     def counts_by_kind(self) -> dict[str, int]:
         codes, counts = np.unique(self.kind, return_counts=True)
         return {KIND_NAMES[int(c)]: int(k) for c, k in zip(codes, counts)}
 
 
 ARRAY_FIELDS = ("pos_m", "vel_m_s", "pressure_Pa", "number_density",
-                "density_kg_m3", "kind", "body", "id", "offset_m")
+                "density_kg_m3", "kind", "body", "id", "offset_m", "mover")

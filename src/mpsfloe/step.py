@@ -28,7 +28,8 @@ from mpsfloe.state import BODY, DUMMY, FLUID, Particles
 class PhaseTimer:
     """Wall time spent in each phase of the step, in seconds."""
     seconds: dict = field(default_factory=lambda: {"search": 0.0, "kernels": 0.0,
-                                                   "assembly": 0.0, "solve": 0.0, "bodies": 0.0})
+                                                   "assembly": 0.0, "solve": 0.0, "bodies": 0.0,
+                                                   "boundaries": 0.0})
     _t: float = 0.0
 
     def start(self):

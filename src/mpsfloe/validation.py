@@ -1,7 +1,9 @@
 """Validation runs against known answers, shared by the tests and `mpsfloe validate`.
 
 - hydrostatic tank: pressure against rho g (H - y), surface level, spurious speed;
-- dam break: surge front against Martin & Moyce (1952).
+- dam break: surge front against Martin & Moyce (1952);
+- open channel: discharge against U h, depth against its target, particle budget;
+- waves from the piston: crest heights against the requested H, stroke against theory.
 """
 from __future__ import annotations
 
@@ -167,6 +169,154 @@ def plot_hydrostatic(res: HydrostaticResult, path: Path) -> None:
     b.set_xlabel("t (s)")
     b.set_ylabel("m/s")
     b.legend()
+    b.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def read_csv(path: Path) -> dict[str, np.ndarray]:
+    """A series CSV as columns: numbers as float arrays (blank = NaN), text as str arrays."""
+    import csv
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    out = {}
+    for key in rows[0] if rows else []:
+        values = [r[key] for r in rows]
+        try:
+            out[key] = np.array([float(v) if v != "" else np.nan for v in values])
+        except ValueError:
+            out[key] = np.array(values)
+    return out
+
+
+def run_case(name: str, out_dir: Path, overrides=()) -> dict:
+    """Run a built-in case into out_dir (replacing what is there); returns the summary."""
+    from mpsfloe.simulation import prepare_run_dir
+    case, _ = load_case(name, list(overrides))
+    out = prepare_run_dir(Path(out_dir), overwrite=True)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return Simulation(case, out).run()
+
+
+def running_mean(t: np.ndarray, y: np.ndarray, window_s: float) -> np.ndarray:
+    """Centred running mean of y over window_s (uniform samples; NaN ignored)."""
+    n = max(int(round(window_s / np.median(np.diff(t)))), 1)
+    ok = np.isfinite(y)
+    kernel = np.ones(n)
+    num = np.convolve(np.where(ok, y, 0.0), kernel, "same")
+    den = np.convolve(ok.astype(float), kernel, "same")
+    return num / np.maximum(den, 1)
+
+
+@dataclass
+class ChannelResult:
+    target_discharge_m2_s: float
+    target_depth_m: float
+    spacing_m: float
+    discharge_m2_s: float            # mean at mid-channel after spin-up
+    inflow_discharge_m2_s: float     # mean delivered by the inflow after spin-up
+    depth_mean_m: float              # upstream of the weir, after spin-up
+    depth_running_min_m: float       # of the 0.5 s running mean
+    depth_running_max_m: float
+    particle_counts: list = field(default_factory=list)
+    removed: int = 0
+    ids_unique: bool = True
+    removed_ids_returned: int = 0
+
+
+def channel_metrics(run_dir: Path, spin_up_s: float) -> ChannelResult:
+    """Measure an open_channel run: gauges 'mid' and 'upstream_of_weir', VTU ids."""
+    import meshio
+    case = json.loads((Path(run_dir) / "case.json").read_text())
+    inflow = case["inflow"]
+    d = case["particles"]["spacing_m"]
+    g = read_csv(Path(run_dir) / "gauges.csv")
+    after = g["time_s"] >= spin_up_s
+    mid = after & (g["gauge"] == "mid")
+    up = g["gauge"] == "upstream_of_weir"
+    t_up, surf = g["time_s"][up], g["surface_m"][up]
+    smooth = running_mean(t_up, surf, 0.5)[t_up >= spin_up_s]
+    q_in = read_csv(Path(run_dir) / "inflow.csv")
+    summary = json.loads((Path(run_dir) / "summary.json").read_text())
+    res = ChannelResult(target_discharge_m2_s=inflow["velocity_m_s"] * inflow["depth_m"],
+                        target_depth_m=inflow["y_min_m"] + inflow["depth_m"], spacing_m=d,
+                        discharge_m2_s=float(np.mean(g["discharge_m2_s"][mid])),
+                        inflow_discharge_m2_s=float(np.mean(q_in["discharge_m2_s"][q_in["time_s"] > spin_up_s])),
+                        depth_mean_m=float(np.nanmean(surf[t_up >= spin_up_s])),
+                        depth_running_min_m=float(smooth.min()), depth_running_max_m=float(smooth.max()),
+                        removed=summary["particles"]["removed"]["sink"])
+    gone: set = set()
+    previous: set = set()
+    for f in sorted(Path(run_dir).glob("particles_*.vtu")):
+        ids = meshio.read(f).point_data["id"]
+        res.particle_counts.append(int(ids.size))
+        res.ids_unique &= bool(np.unique(ids).size == ids.size)
+        now = set(ids.tolist())
+        gone |= previous - now
+        res.removed_ids_returned += len(gone & now)
+        previous = now
+    return res
+
+
+def crest_heights(run_dir: Path) -> dict[str, dict]:
+    """Largest eta at each gauge of a run, with its time and the gauge's x."""
+    g = read_csv(Path(run_dir) / "gauges.csv")
+    out = {}
+    for name in dict.fromkeys(g["gauge"].tolist()):
+        sel = g["gauge"] == name
+        k = int(np.nanargmax(g["eta_m"][sel]))
+        out[name] = {"x_m": float(g["x_m"][sel][0]), "crest_m": float(g["eta_m"][sel][k]),
+                     "time_s": float(g["time_s"][sel][k])}
+    return out
+
+
+def plot_gauges(run_dir: Path, height_m: float, path: Path, title: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    g = read_csv(Path(run_dir) / "gauges.csv")
+    fig, ax = plt.subplots(figsize=(7, 3.8))
+    for name in dict.fromkeys(g["gauge"].tolist()):
+        sel = g["gauge"] == name
+        ax.plot(g["time_s"][sel], g["eta_m"][sel], label=f"{name} (x = {g['x_m'][sel][0]:g} m)")
+    ax.axhline(height_m, color="k", ls="--", lw=1, label="requested H")
+    ax.fill_between([0, g["time_s"].max()], 0.9 * height_m, 1.1 * height_m, color="0.9")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("eta (m)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_channel(run_dir: Path, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    case = json.loads((Path(run_dir) / "case.json").read_text())
+    q_target = case["inflow"]["velocity_m_s"] * case["inflow"]["depth_m"]
+    g = read_csv(Path(run_dir) / "gauges.csv")
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8))
+    mid = g["gauge"] == "mid"
+    a.plot(g["time_s"][mid], running_mean(g["time_s"][mid], g["discharge_m2_s"][mid], 0.5),
+           label="mid-channel (0.5 s mean)")
+    a.axhline(q_target, color="k", ls="--", label="U h")
+    a.set_xlabel("t (s)")
+    a.set_ylabel("discharge (m²/s)")
+    a.legend()
+    a.grid(alpha=0.3)
+    up = g["gauge"] == "upstream_of_weir"
+    b.plot(g["time_s"][up], g["surface_m"][up], lw=0.6, color="0.6", label="surface (top particle)")
+    b.plot(g["time_s"][up], running_mean(g["time_s"][up], g["surface_m"][up], 0.5), label="0.5 s mean")
+    depth = case["inflow"]["y_min_m"] + case["inflow"]["depth_m"]
+    d = case["particles"]["spacing_m"]
+    b.fill_between([0, g["time_s"].max()], depth - d, depth + d, color="0.9", label="target ± d")
+    b.set_xlabel("t (s)")
+    b.set_ylabel("surface upstream of the weir (m)")
+    b.legend(fontsize=8)
     b.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

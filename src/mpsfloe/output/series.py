@@ -6,29 +6,43 @@ from pathlib import Path
 
 BODY_COLUMNS = ("time_s", "body", "name", "x_m", "y_m", "angle_deg", "vx_m_s", "vy_m_s",
                 "omega_rad_s", "fx_N_per_m", "fy_N_per_m", "torque_N")
+GAUGE_COLUMNS = ("time_s", "gauge", "x_m", "y_m", "eta_m", "surface_m", "discharge_m2_s", "pressure_Pa")
+PADDLE_COLUMNS = ("time_s", "displacement_m", "velocity_m_s", "force_N_per_m")
+INFLOW_COLUMNS = ("time_s", "discharge_m2_s", "target_discharge_m2_s", "converted_particles")
 
 
-class BodySeries:
-    """bodies.csv: one row per body per sample (columns in BODY_COLUMNS, README)."""
+def _cell(value) -> str:
+    """A CSV cell: numbers to 9 significant digits, NaN as an empty cell."""
+    if isinstance(value, float):
+        return "" if math.isnan(value) else f"{value:.9g}"
+    return str(value)
 
-    def __init__(self, path: Path):
+
+class CsvSeries:
+    """A CSV file with a header of `columns`; rows are dicts keyed by column."""
+
+    def __init__(self, path: Path, columns: tuple[str, ...]):
         self.path = Path(path)
+        self.columns = columns
         self.fh = open(self.path, "w", buffering=1)
-        self.fh.write(",".join(BODY_COLUMNS) + "\n")
+        self.fh.write(",".join(columns) + "\n")
         self.fh.flush()
 
-    def append(self, time_s: float, bodies) -> None:
-        rows = []
-        for k in range(bodies.count):
-            rows.append(
-                f"{time_s:.9g},{k + 1},{bodies.names[k]},{bodies.centroid_m[k, 0]:.9g},"
-                f"{bodies.centroid_m[k, 1]:.9g},{math.degrees(bodies.angle_rad[k]):.9g},"
-                f"{bodies.velocity_m_s[k, 0]:.9g},{bodies.velocity_m_s[k, 1]:.9g},"
-                f"{bodies.omega_rad_s[k]:.9g},{bodies.force_N_per_m[k, 0]:.9g},"
-                f"{bodies.force_N_per_m[k, 1]:.9g},{bodies.torque_N[k]:.9g}")
-        self.fh.write("\n".join(rows) + "\n")
+    def append(self, rows: list[dict]) -> None:
+        self.fh.write("".join(",".join(_cell(r[c]) for c in self.columns) + "\n" for r in rows))
         self.fh.flush()
 
     def close(self) -> None:
         if not self.fh.closed:
             self.fh.close()
+
+
+def body_rows(time_s: float, bodies) -> list[dict]:
+    """One bodies.csv row per body (columns BODY_COLUMNS, README)."""
+    return [{"time_s": time_s, "body": k + 1, "name": bodies.names[k],
+             "x_m": float(bodies.centroid_m[k, 0]), "y_m": float(bodies.centroid_m[k, 1]),
+             "angle_deg": math.degrees(bodies.angle_rad[k]),
+             "vx_m_s": float(bodies.velocity_m_s[k, 0]), "vy_m_s": float(bodies.velocity_m_s[k, 1]),
+             "omega_rad_s": float(bodies.omega_rad_s[k]),
+             "fx_N_per_m": float(bodies.force_N_per_m[k, 0]), "fy_N_per_m": float(bodies.force_N_per_m[k, 1]),
+             "torque_N": float(bodies.torque_N[k])} for k in range(bodies.count)]

@@ -1,0 +1,68 @@
+"""Wave gauges and pressure probes, read from the particles.
+
+At a gauge at x_g (spacing d, number-density radius r_e):
+
+* surface_m: the top of the water column, y_top + d/2, with y_top the highest fluid
+  particle within |x - x_g| <= d whose number density is at least half of n0 (so a
+  detached droplet is not taken for the surface); blank when the column is dry;
+* eta_m = surface_m - the surface at the gauge at t = 0 (its still-water level);
+* discharge_m2_s: sum of u_x d over the fluid particles within |x - x_g| < d/2, the
+  volume flux through the section per unit width;
+* pressure_Pa at (x_g, y_g): the kernel-weighted mean sum w p / sum w over the fluid,
+  wall and paddle particles within r_e, w(r) = r_e / r - 1; blank when none is near.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from mpsfloe.config import GaugeCfg
+from mpsfloe.state import BODY, DUMMY, FLUID, Particles
+
+
+def surface_level(s: Particles, x_m: float, d: float, n0: float) -> float:
+    """y of the free surface above x_m (NaN when dry)."""
+    band = (s.kind == FLUID) & (np.abs(s.pos_m[:, 0] - x_m) <= d) & (s.number_density >= 0.5 * n0)
+    return float(s.pos_m[band, 1].max() + 0.5 * d) if band.any() else np.nan
+
+
+def discharge(s: Particles, x_m: float, d: float) -> float:
+    """Volume flux per unit width through the section x = x_m (m^2/s)."""
+    band = (s.kind == FLUID) & (np.abs(s.pos_m[:, 0] - x_m) < 0.5 * d)
+    return float(s.vel_m_s[band, 0].sum() * d)
+
+
+def point_pressure(s: Particles, point_m, re_m: float) -> float:
+    """Kernel-weighted pressure at a point (NaN when no particle is within re_m)."""
+    r = np.hypot(s.pos_m[:, 0] - point_m[0], s.pos_m[:, 1] - point_m[1])
+    near = (r < re_m) & (s.kind != DUMMY) & (s.kind != BODY)
+    if not near.any():
+        return np.nan
+    w = re_m / np.maximum(r[near], 1e-12 * re_m) - 1.0
+    return float((w * s.pressure_Pa[near]).sum() / w.sum())
+
+
+class Gauges:
+    """The case's gauges; `sample` returns one row per gauge."""
+
+    def __init__(self, gauges: list[GaugeCfg], spacing_m: float, re_m: float, n0: float):
+        self.cfg = gauges
+        self.names = [g.name or f"G{k + 1}" for k, g in enumerate(gauges)]
+        self.d, self.re, self.n0 = spacing_m, re_m, n0
+        self.still_m = None
+
+    @property
+    def count(self) -> int:
+        return len(self.cfg)
+
+    def sample(self, s: Particles, time_s: float) -> list[dict]:
+        surface = np.array([surface_level(s, g.x_m, self.d, self.n0) for g in self.cfg])
+        if self.still_m is None:
+            self.still_m = surface.copy()
+        rows = []
+        for k, g in enumerate(self.cfg):
+            p = point_pressure(s, (g.x_m, g.y_m), self.re) if g.y_m is not None else np.nan
+            rows.append({"time_s": time_s, "gauge": self.names[k], "x_m": g.x_m,
+                         "y_m": g.y_m if g.y_m is not None else np.nan,
+                         "eta_m": surface[k] - self.still_m[k], "surface_m": surface[k],
+                         "discharge_m2_s": discharge(s, g.x_m, self.d), "pressure_Pa": p})
+        return rows

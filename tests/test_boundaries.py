@@ -1,0 +1,170 @@
+"""Open and moving boundaries: inflow, weir and sink, the piston wavemaker, gauges."""
+import json
+import math
+import subprocess
+import sys
+import tomllib
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from mpsfloe import waves
+from mpsfloe.config import CaseError, builtin_cases, load_case, validate_case
+from mpsfloe.simulation import Simulation
+from mpsfloe.state import FLUID, INFLOW_WALL, PADDLE
+from mpsfloe.validation import channel_metrics, crest_heights, read_csv, run_case
+
+
+@pytest.fixture(scope="module")
+def channel_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("channel")
+    run_case("open_channel", out, ["time.end_time_s=6.0"])
+    return out
+
+
+def test_channel_discharge_depth_and_particle_budget(channel_run):
+    r = channel_metrics(channel_run, spin_up_s=1.0)
+    # mass conservation through mid-channel: U h within 5 % (averaged over 1-6 s)
+    assert r.discharge_m2_s == pytest.approx(r.target_discharge_m2_s, rel=0.05)
+    assert r.inflow_discharge_m2_s == pytest.approx(r.target_discharge_m2_s, rel=0.05)
+    # the weir holds the depth: the 0.5 s running mean of the surface within 1 d of 0.2 m
+    assert r.depth_running_min_m > r.target_depth_m - r.spacing_m
+    assert r.depth_running_max_m < r.target_depth_m + r.spacing_m
+    # no pile-up, no drain: the particle count stays within 5 % while the weir spills
+    counts = np.array(r.particle_counts)
+    assert np.abs(counts / counts[0] - 1).max() < 0.05
+    assert r.removed > 100
+
+
+def test_ids_unique_and_removed_particles_never_return(channel_run):
+    r = channel_metrics(channel_run, spin_up_s=1.0)
+    assert r.ids_unique
+    assert r.removed_ids_returned == 0
+    summary = json.loads((channel_run / "summary.json").read_text())
+    assert summary["inflow"]["converted_particles"] > 200
+
+
+def test_inflow_profile_converts_particles_with_their_layer_speed():
+    case, _ = load_case("open_channel", ["time.end_time_s=0.5"])
+    data = case.model_dump()
+    data["inflow"]["velocity_m_s"] = None
+    data["inflow"]["profile"] = [[0.0, 0.05], [0.2, 0.15]]   # u = 0.05 + 0.5 y
+    sim = Simulation(validate_case(data, "test"))
+    inflow = sim.inflow
+    y = inflow.levels_m
+    assert inflow.speed_m_s == pytest.approx(0.05 + 0.5 * y, rel=1e-12)
+    assert inflow.target_discharge_m2_s == pytest.approx((0.05 + 0.5 * y).sum() * 0.02, rel=1e-12)
+    block_start = (sim.particles.kind == INFLOW_WALL).sum()
+    sim.run()
+    s = sim.particles
+    block = s.kind == INFLOW_WALL
+    # the block keeps its thickness: new rows come with the periodic rebuild, or sooner
+    # when a layer falls a whole row behind, so a layer is short of two rows at most
+    assert block_start - 2 * inflow.levels_m.size <= block.sum() <= block_start
+    # every block particle moves at its layer's speed
+    assert s.vel_m_s[block, 0] == pytest.approx(0.05 + 0.5 * s.pos_m[block, 1], rel=1e-9)
+    assert inflow.converted > 0
+
+
+@pytest.fixture(scope="module")
+def solitary_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("solitary")
+    run_case("solitary_wave", out)
+    return out
+
+
+def test_solitary_wave_crest_height_within_10_percent(solitary_run):
+    H = 0.06
+    crests = crest_heights(solitary_run)
+    paddle_x = 0.3
+    checked = 0
+    for g in crests.values():
+        if 1.0 <= g["x_m"] - paddle_x <= 2.0:
+            assert g["crest_m"] == pytest.approx(H, rel=0.10), g
+            checked += 1
+    assert checked >= 2
+    # the crest travels at about c = sqrt(g (h + H)): G2 -> G4 (1.0 m) within 10 %
+    c = (crests["G4"]["x_m"] - crests["G2"]["x_m"]) / (crests["G4"]["time_s"] - crests["G2"]["time_s"])
+    assert c == pytest.approx(waves.solitary_celerity(H, 0.2), rel=0.10)
+
+
+def test_solitary_paddle_stroke_and_outputs(solitary_run):
+    p = read_csv(solitary_run / "paddle.csv")
+    assert p["displacement_m"][-1] == pytest.approx(math.sqrt(16 * 0.06 * 0.2 / 3), rel=3e-3)
+    assert (p["force_N_per_m"][1:] > 0).all()    # (no pressure is solved before the first step)
+    # the push on the paddle at rest is the hydrostatic rho g h^2 / 2 within 10 %
+    assert p["force_N_per_m"][1] == pytest.approx(1000 * 9.81 * 0.2 ** 2 / 2, rel=0.10)
+    g = read_csv(solitary_run / "gauges.csv")
+    assert set(g) >= {"time_s", "gauge", "x_m", "y_m", "eta_m", "pressure_Pa"}
+
+
+def test_cnoidal_single_wave_height_and_stroke(tmp_path):
+    H, T, h = 0.04, 2.0, 0.2
+    run_case("solitary_wave", tmp_path, ["wavemaker.wave=\"cnoidal\"", f"wavemaker.height_m={H}",
+                                         f"wavemaker.period_s={T}", "time.end_time_s=2.0",
+                                         "output.vtu=false"])
+    crests = crest_heights(tmp_path)
+    assert crests["G1"]["crest_m"] == pytest.approx(H, rel=0.15)
+    wave = waves.cnoidal_wave(H, T, h)
+    stroke, _ = quad(lambda t: wave.celerity_m_s * float(waves.single_cnoidal_elevation(t, wave))
+                     / (h + float(waves.single_cnoidal_elevation(t, wave))), 0, T, limit=200)
+    p = read_csv(tmp_path / "paddle.csv")
+    assert p["displacement_m"][-1] == pytest.approx(stroke, rel=1e-3)
+
+
+def test_still_paddle_leaves_the_tank_at_rest():
+    data = tomllib.loads(builtin_cases()["solitary_wave"].read_text())
+    data["wavemaker"]["wave"] = "still"
+    for section in (data["domain"], data["solids"][0], data["fluid_regions"][0]):
+        section["x_max_m"] = 0.8
+    data["time"].update(end_time_s=1.0, max_dt_s=0.001)
+    data["gauges"] = []
+    sim = Simulation(validate_case(data, "still paddle"))
+    paddle_x = sim.particles.pos_m[sim.particles.kind == PADDLE, 0].copy()
+    vmax = 0.0
+    while sim.time_s < 1.0 - 1e-12:
+        sim.step()
+        f = sim.particles.kind == FLUID
+        vmax = max(vmax, float(np.hypot(*sim.particles.vel_m_s[f].T).max()))
+    s = sim.particles
+    assert np.array_equal(np.sort(s.pos_m[s.kind == PADDLE, 0]), np.sort(paddle_x))
+    assert vmax < 0.5                    # the hydrostatic test's bound
+    f = s.kind == FLUID
+    assert s.pos_m[f, 0].min() > 0.3     # nothing leaks behind the paddle
+
+
+def test_timeseries_paddle_from_csv(tmp_path):
+    t = np.linspace(0, 1, 11)
+    (tmp_path / "motion.csv").write_text("time_s,displacement_m\n" +
+                                         "".join(f"{a},{0.01 * a}\n" for a in t))
+    case, _ = load_case("solitary_wave", ["wavemaker.wave=\"timeseries\"",
+                                          f"wavemaker.file=\"{tmp_path / 'motion.csv'}\""])
+    from mpsfloe.boundaries import paddle_motion
+    motion = paddle_motion(case.wavemaker, 9.81, 2.0)
+    assert motion.displacement(0.5) == pytest.approx(0.005, abs=1e-4)
+    assert motion.stroke_m == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize("override, words", [
+    ("wavemaker.height_m=-0.1", "height_m"),
+    ("wavemaker.wave=\"cnoidal\"", "period_s"),
+    ("wavemaker.x_m=5.0", "wavemaker.x_m"),
+    ("gauges.0.x_m=9.0", "gauges.0"),
+])
+def test_bad_wavemaker_and_gauge_keys(override, words):
+    with pytest.raises(CaseError, match=words.replace(".", r"\.")):
+        load_case("solitary_wave", [override])
+
+
+def test_bad_inflow_and_missing_wave_file_exit_2(tmp_path):
+    with pytest.raises(CaseError, match="exactly one of velocity_m_s and profile"):
+        load_case("open_channel", ["inflow.profile=[[0.0, 0.1], [0.2, 0.1]]"])
+    with pytest.raises(CaseError, match="inflow block"):
+        load_case("open_channel", ["inflow.x_m=-0.05"])
+    r = subprocess.run([sys.executable, "-m", "mpsfloe", "run", "solitary_wave", "--out", str(tmp_path / "r"),
+                        "--set", "wavemaker.wave=\"timeseries\"", "--set", "wavemaker.file=\"nope.csv\""],
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    assert "nope.csv" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
