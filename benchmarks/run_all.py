@@ -2,7 +2,10 @@
 
 dam_break_ref: the Koshizuka lab's reference dam break, refined: a 0.25 m x 0.5 m
 column in a 1.0 m x 0.6 m tank at d = 2.5 mm (about 20,000 fluid particles),
-simulated from 0 to 0.2 s. Prints a table, then one JSON object as the last line.
+simulated from 0 to 0.2 s. bodies_*: the body module's cost. channel: the
+open_channel case at d = 4 mm (about 21,000 particles) with inflow, weir and sink,
+whose `boundaries` phase is the cost of the inflow and outflow. Prints a table, then
+one JSON object as the last line.
 """
 from __future__ import annotations
 
@@ -37,6 +40,7 @@ def bench_case(name: str, overrides: list[str], end_time_s: float, warmup_steps:
         "ms_per_step": 1e3 * wall / summary["steps"],
         "ms_search": phases["search"], "ms_kernels": phases["kernels"],
         "ms_assembly": phases["assembly"], "ms_solve": phases["solve"], "ms_bodies": phases["bodies"],
+        "ms_boundaries": phases["boundaries"],
         "ppe_iterations_mean": summary["ppe_iterations"]["mean"],
         "particle_steps_per_s": summary["particles"]["total"] * summary["steps"] / wall,
         "simulated_s_per_wall_s": summary["simulated_time_s"] / wall,
@@ -59,6 +63,7 @@ BENCHES = {
     "bodies_0": ("dam_break", ["particles.spacing_m=0.0025"], 0.02),
     "bodies_6": ("dam_break", ["particles.spacing_m=0.0025", _floes(6)], 0.02),
     "bodies_100": ("dam_break", ["particles.spacing_m=0.0025", _floes(100)], 0.02),
+    "channel": ("open_channel", ["particles.spacing_m=0.004"], 0.3),
 }
 
 
@@ -74,7 +79,8 @@ def main(argv=None) -> int:
         rows.append(r)
         print(f"{key:16s} N={r['particles']:6d} steps={r['steps']:5d} wall={r['wall_s']:7.1f} s "
               f"ms/step={r['ms_per_step']:6.1f} (search {r['ms_search']:.1f}, kernels {r['ms_kernels']:.1f}, "
-              f"assembly {r['ms_assembly']:.1f}, solve {r['ms_solve']:.1f}, bodies {r['ms_bodies']:.1f}) "
+              f"assembly {r['ms_assembly']:.1f}, solve {r['ms_solve']:.1f}, bodies {r['ms_bodies']:.1f}, "
+              f"boundaries {r['ms_boundaries']:.2f}) "
               f"PPE it {r['ppe_iterations_mean']:.1f}  {r['particle_steps_per_s']:.3g} particle-steps/s",
               file=sys.stderr, flush=True)
     print(json.dumps(rows[0] if len(rows) == 1 else {"benchmarks": rows, **rows[0]}))

@@ -37,6 +37,8 @@ def _parser() -> argparse.ArgumentParser:
     check.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE")
     val = sub.add_parser("validate", help="run the validation cases and write plots and results.json")
     val.add_argument("--out", type=Path, default=Path("docs/img"), help="folder for the plots (default docs/img)")
+    val.add_argument("--only", action="append", choices=["hydrostatic", "dam_break", "channel", "waves"],
+                     help="run only these validations (repeatable); results.json keeps the others")
     return p
 
 
@@ -82,7 +84,7 @@ def _build(case, builder):
 def cmd_validate(args) -> int:
     import json
     from mpsfloe.validation import validate_all
-    summary = validate_all(args.out)
+    summary = validate_all(args.out, args.only)
     print(json.dumps(summary, indent=1))
     return 0
 

@@ -189,7 +189,8 @@ class AMGPreconditioner:
     def __init__(self, A, sweeps: int = 1):
         import pyamg
         ml = pyamg.smoothed_aggregation_solver(A, symmetry="symmetric", max_coarse=400,
-                                               improve_candidates=None)
+                                               improve_candidates=None,
+                                               smooth=("jacobi", {"weighting": "local"}))
         self.size = A.shape[0]
         self.sweeps = sweeps
         self.A = [_Csr(lv.A) for lv in ml.levels]

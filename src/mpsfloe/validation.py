@@ -323,24 +323,54 @@ def plot_channel(run_dir: Path, path: Path) -> None:
     plt.close(fig)
 
 
-def validate_all(out_dir: Path) -> dict:
-    """Run every validation at its documented resolution; write plots and results.json."""
-    reference = martin_moyce()
+VALIDATIONS = ("hydrostatic", "dam_break", "channel", "waves")
+
+
+def validate_all(out_dir: Path, only=None) -> dict:
+    """Run the validations (all, or those named in `only`) at their documented
+    resolutions; write plots and update results.json in out_dir."""
+    import tempfile
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    hydro = run_hydrostatic(0.01, 2.0)
-    plot_hydrostatic(hydro, out_dir / "hydrostatic.png")
-    dams = [run_dam_break(d) for d in (0.01, 0.005)]
-    plot_dam_break(dams, reference, out_dir / "dam_break_front.png")
-    summary = {
-        "hydrostatic": {k: v for k, v in asdict(hydro).items() if not isinstance(v, list)}
-        | {"pressure_rel_error": ((np.array(hydro.pressure_Pa) - hydro.exact_Pa) / hydro.exact_Pa).tolist(),
-           "bin_centres_m": hydro.bin_centres_m, "max_speed_m_s": max(hydro.max_speed_m_s),
-           "final_rms_speed_m_s": hydro.rms_speed_m_s[-1]},
-        "dam_break": [{"spacing_m": r.spacing_m, "L_over_d": r.column_width_m / r.spacing_m,
-                       "particles": r.particles, "steps": r.steps, "wall_s": r.wall_s,
-                       "T_ref": reference[:, 0].tolist(),
-                       "rel_error": front_errors(r, reference).tolist()} for r in dams],
-    }
-    (out_dir / "results.json").write_text(json.dumps(summary, indent=2) + "\n")
+    results_path = out_dir / "results.json"
+    summary = json.loads(results_path.read_text()) if results_path.exists() else {}
+    wanted = set(only or VALIDATIONS)
+    reference = martin_moyce()
+    if "hydrostatic" in wanted:
+        hydro = run_hydrostatic(0.01, 2.0)
+        plot_hydrostatic(hydro, out_dir / "hydrostatic.png")
+        summary["hydrostatic"] = {k: v for k, v in asdict(hydro).items() if not isinstance(v, list)} | {
+            "pressure_rel_error": ((np.array(hydro.pressure_Pa) - hydro.exact_Pa) / hydro.exact_Pa).tolist(),
+            "bin_centres_m": hydro.bin_centres_m, "max_speed_m_s": max(hydro.max_speed_m_s),
+            "final_rms_speed_m_s": hydro.rms_speed_m_s[-1]}
+    if "dam_break" in wanted:
+        dams = [run_dam_break(d) for d in (0.01, 0.005)]
+        plot_dam_break(dams, reference, out_dir / "dam_break_front.png")
+        summary["dam_break"] = [{"spacing_m": r.spacing_m, "L_over_d": r.column_width_m / r.spacing_m,
+                                 "particles": r.particles, "steps": r.steps, "wall_s": r.wall_s,
+                                 "T_ref": reference[:, 0].tolist(),
+                                 "rel_error": front_errors(r, reference).tolist()} for r in dams]
+    with tempfile.TemporaryDirectory() as tmp:
+        if "channel" in wanted:
+            run_dir = Path(tmp) / "channel"
+            run_case("open_channel", run_dir, ["time.end_time_s=6.0"])
+            plot_channel(run_dir, out_dir / "open_channel.png")
+            r = channel_metrics(run_dir, spin_up_s=1.0)
+            summary["channel"] = {k: v for k, v in asdict(r).items() if k != "particle_counts"} | {
+                "particle_count_min": min(r.particle_counts), "particle_count_max": max(r.particle_counts)}
+        if "waves" in wanted:
+            waves_out = {}
+            for key, overrides, H in (
+                    ("solitary", [], 0.06),
+                    ("cnoidal", ['wavemaker.wave="cnoidal"', "wavemaker.height_m=0.04",
+                                 "wavemaker.period_s=2.0", "time.end_time_s=2.0"], 0.04)):
+                run_dir = Path(tmp) / key
+                run_case("solitary_wave", run_dir, [*overrides, "output.vtu=false"])
+                plot_gauges(run_dir, H, out_dir / f"{key}_wave_gauges.png",
+                            f"{key} wave from the piston, requested H = {H:g} m, h = 0.2 m, d = 1 cm")
+                paddle = read_csv(run_dir / "paddle.csv")
+                waves_out[key] = {"height_m": H, "crests": crest_heights(run_dir),
+                                  "stroke_m": float(paddle["displacement_m"][-1])}
+            summary["waves"] = waves_out
+    results_path.write_text(json.dumps(summary, indent=2) + "\n")
     return summary
