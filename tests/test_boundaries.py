@@ -168,3 +168,20 @@ def test_bad_inflow_and_missing_wave_file_exit_2(tmp_path):
     assert r.returncode == 2
     assert "nope.csv" in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_wavemaker_inflow_and_bodies_work_together(tmp_path):
+    """A floe on the solitary wave (coarse): paddle, gauges and bodies in one run."""
+    floe = ('bodies=[{name="floe", length_m=0.1, thickness_m=0.04, center_m=[1.5, 0.1836],'
+            ' specific_gravity=0.91}]')
+    summary = run_case("solitary_wave", tmp_path, ["particles.spacing_m=0.02", "time.end_time_s=1.5",
+                                                  floe])
+    b = read_csv(tmp_path / "bodies.csv")
+    assert b["x_m"][-1] > b["x_m"][0] + 0.01   # the wave carries the floe shoreward
+    assert summary["bodies"] == 1 and summary["paddle"]["stroke_m"] > 0.2
+    assert set(summary["particles"]["by_kind"]) == {"fluid", "wall", "dummy", "paddle", "body"}
+    floe = floe.replace("1.5, 0.1836", "0.6, 0.1836")
+    summary = run_case("open_channel", tmp_path / "channel", ["time.end_time_s=2.0", floe])
+    b = read_csv(tmp_path / "channel" / "bodies.csv")
+    assert b["x_m"][-1] - b["x_m"][0] == pytest.approx(0.1 * 2.0, rel=0.5)   # drifts with the current
+    assert summary["particles"]["removed"]["sink"] > 0
