@@ -141,7 +141,7 @@ def test_timeseries_paddle_from_csv(tmp_path):
     case, _ = load_case("solitary_wave", ["wavemaker.wave=\"timeseries\"",
                                           f"wavemaker.file=\"{tmp_path / 'motion.csv'}\""])
     from mpsfloe.boundaries import paddle_motion
-    motion = paddle_motion(case.wavemaker, 9.81, 2.0)
+    motion = paddle_motion(case.wavemaker, 9.81)
     assert motion.displacement(0.5) == pytest.approx(0.005, abs=1e-4)
     assert motion.stroke_m == pytest.approx(0.01)
 

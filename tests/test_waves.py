@@ -80,10 +80,15 @@ def test_linear_dispersion_and_biesel_limits():
         assert 9.81 * k * math.tanh(k * h) == pytest.approx((2 * math.pi / T) ** 2, rel=1e-12)
     assert waves.biesel_piston_ratio(50.0, 1.0) == pytest.approx(2.0, rel=1e-9)     # deep water
     assert waves.biesel_piston_ratio(1e-3, 1.0) == pytest.approx(1e-3, rel=1e-3)    # shallow: kh
-    motion = waves.regular_paddle(0.05, 1.5, 0.3, duration_s=10.0)
+    motion = waves.regular_paddle(0.05, 1.5, 0.3)
     k = waves.linear_wavenumber(1.5, 0.3)
-    amplitude = np.abs(motion.displacement_m[motion.time_s > 3.0]).max()
+    t = np.linspace(3.0, 10.0, 7001)
+    amplitude = np.abs([motion.displacement(x) for x in t]).max()
     assert 2 * amplitude == pytest.approx(0.05 / waves.biesel_piston_ratio(k, 0.3), rel=1e-3)
+    # the velocity is the derivative of the displacement, through the ramp too
+    for x in (0.3, 2.0, 5.0):
+        fd = (motion.displacement(x + 1e-6) - motion.displacement(x - 1e-6)) / 2e-6
+        assert motion.velocity(x) == pytest.approx(fd, rel=1e-6)
 
 
 def test_breaking_warnings():

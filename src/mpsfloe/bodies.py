@@ -172,6 +172,19 @@ class RigidBodies:
             self._angular_impulse += self.inertia_kg_m * (omega - self._w0)
             self._impulse_time += dt_s
 
+    STATE_ARRAYS = ("centroid_m", "angle_rad", "velocity_m_s", "omega_rad_s", "force_N_per_m",
+                    "torque_N", "_impulse", "_angular_impulse")
+
+    def state(self) -> tuple[dict, dict]:
+        """(arrays, record) of the rigid state and force accumulators, for checkpoints."""
+        return ({f"bodies.{k}": getattr(self, k) for k in self.STATE_ARRAYS},
+                {"impulse_time_s": self._impulse_time})
+
+    def restore(self, arrays: dict, record: dict) -> None:
+        for k in self.STATE_ARRAYS:
+            setattr(self, k, np.array(arrays[f"bodies.{k}"]))
+        self._impulse_time = record["impulse_time_s"]
+
     def sample_forces(self) -> None:
         """Mean fluid force and torque since the last sample; resets the accumulators."""
         if self._impulse_time > 0:
@@ -246,6 +259,10 @@ def place_bodies(geometry, case: Case) -> list[BodyShape]:
         if cross.any():
             a, b = idx[pairs[cross][0]]
             raise ValueError(f"bodies '{shapes[a].name}' and '{shapes[b].name}' overlap")
+    for a, shape in enumerate(shapes):   # a particle inside another body's outline
+        inside = contains(shape.outline_m, pos) & (idx != a)
+        if inside.any():
+            raise ValueError(f"bodies '{shape.name}' and '{shapes[int(idx[inside][0])].name}' overlap")
     fluid = np.flatnonzero(p.kind == FLUID)
     dist, _ = tree.query(p.pos_m[fluid])
     drop = dist < case.body_model.fluid_clearance_d * d

@@ -55,15 +55,14 @@ def read_timeseries(path: str) -> PaddleMotion:
                         f"time series from {p.name} ({len(data)} samples)")
 
 
-def paddle_motion(cfg: WavemakerCfg, g_m_s2: float, end_time_s: float) -> PaddleMotion:
+def paddle_motion(cfg: WavemakerCfg, g_m_s2: float):
     """The paddle motion the case asks for (mpsfloe.waves)."""
     if cfg.wave == "solitary":
         return solitary_paddle(cfg.height_m, cfg.depth_m, g_m_s2)
     if cfg.wave == "cnoidal":
         return cnoidal_paddle(cfg.height_m, cfg.period_s, cfg.depth_m, g_m_s2)
     if cfg.wave == "regular":
-        return regular_paddle(cfg.height_m, cfg.period_s, cfg.depth_m,
-                              max(end_time_s - cfg.start_time_s, cfg.period_s), cfg.ramp_periods, g_m_s2)
+        return regular_paddle(cfg.height_m, cfg.period_s, cfg.depth_m, cfg.ramp_periods, g_m_s2)
     if cfg.wave == "timeseries":
         return read_timeseries(cfg.file)
     return PaddleMotion(np.array([0.0, 1.0]), np.zeros(2), "still paddle")
@@ -72,7 +71,7 @@ def paddle_motion(cfg: WavemakerCfg, g_m_s2: float, end_time_s: float) -> Paddle
 class Paddle:
     """A piston wavemaker: its particles, motion and the force of the water on it."""
 
-    def __init__(self, cfg: WavemakerCfg, motion: PaddleMotion, spacing_m: float):
+    def __init__(self, cfg: WavemakerCfg, motion, spacing_m: float):
         self.cfg = cfg
         self.motion = motion
         self.d = spacing_m
@@ -106,6 +105,12 @@ class Paddle:
         s.vel_m_s[sel, 0] = u
         s.vel_m_s[sel, 1] = 0.0
         self.displacement_m, self.velocity_m_s = xi, u
+
+    def state(self) -> dict:
+        return {"displacement_m": self.displacement_m, "velocity_m_s": self.velocity_m_s}
+
+    def restore(self, record: dict) -> None:
+        self.displacement_m, self.velocity_m_s = record["displacement_m"], record["velocity_m_s"]
 
     def force_N_per_m(self, s: Particles) -> float:
         """The water's horizontal push on the face: sum of p d over the front row."""
@@ -183,6 +188,19 @@ class Inflow:
         block.id = np.arange(first, first + block.count, dtype=np.int64)
         return block
 
+    def state(self) -> tuple[dict, dict]:
+        """(arrays, record) of the block's progress and counters, for checkpoints."""
+        return ({"inflow.advanced_m": self.advanced_m, "inflow.spawned": self.spawned},
+                {"converted": self.converted, "converted_at_sample": self.converted_at_sample,
+                 "time_at_sample_s": self.time_at_sample_s})
+
+    def restore(self, arrays: dict, record: dict) -> None:
+        self.advanced_m = np.array(arrays["inflow.advanced_m"])
+        self.spawned = np.array(arrays["inflow.spawned"])
+        self.converted = record["converted"]
+        self.converted_at_sample = record["converted_at_sample"]
+        self.time_at_sample_s = record["time_at_sample_s"]
+
     def sample_discharge(self, t_s: float) -> float:
         """Discharge delivered since the last sample: converted area per time (m^2/s)."""
         dt = t_s - self.time_at_sample_s
@@ -200,7 +218,7 @@ def in_sinks(case: Case, s: Particles) -> np.ndarray:
     return out
 
 
-def place_boundaries(geometry, case: Case, g_m_s2: float, end_time_s: float):
+def place_boundaries(geometry, case: Case, g_m_s2: float):
     """Add the paddle and inflow particles to geometry.particles, removing the fluid they
     displace (behind the paddle face or inflow section, or closer than 0.75 d).
     Returns (Paddle | None, Inflow | None, warnings). ValueError on an overlap."""
@@ -215,7 +233,7 @@ def place_boundaries(geometry, case: Case, g_m_s2: float, end_time_s: float):
     p = geometry.particles
     fluid = p.kind == FLUID
     if case.wavemaker is not None:
-        motion = paddle_motion(case.wavemaker, g_m_s2, end_time_s)
+        motion = paddle_motion(case.wavemaker, g_m_s2)
         if motion.warning:
             notes.append(f"wavemaker: {motion.warning}")
         paddle = Paddle(case.wavemaker, motion, d)

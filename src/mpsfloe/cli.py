@@ -1,6 +1,7 @@
 """The command line: mpsfloe run | cases | check | validate.
 
-Exit status: 0 success, 2 bad input (case file or arguments), 3 the run failed.
+Exit status: 0 success, 2 bad input (case file or arguments), 3 the run failed,
+130 / 143 stopped by SIGINT (Ctrl-C) / SIGTERM after writing a checkpoint.
 """
 from __future__ import annotations
 
@@ -24,7 +25,9 @@ def _parser() -> argparse.ArgumentParser:
     p = ArgParser(prog="mpsfloe", description="MPS particle simulator for floating bodies at coastal structures")
     sub = p.add_subparsers(dest="command", required=True, parser_class=ArgParser)
     run = sub.add_parser("run", help="run a case (built-in name or TOML file)")
-    run.add_argument("case", help="built-in case name (see 'mpsfloe cases') or path to a .toml file")
+    run.add_argument("case", nargs="?", help="built-in case name (see 'mpsfloe cases') or path to a .toml file")
+    run.add_argument("--resume", type=Path, metavar="RUN_DIR",
+                     help="continue the run in RUN_DIR from its newest good checkpoint")
     run.add_argument("--out", type=Path, help="run directory (default runs/CASE)")
     run.add_argument("--end-time", type=float, help="override time.end_time_s")
     run.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
@@ -63,7 +66,7 @@ def cmd_check(args) -> int:
     from mpsfloe.geometry import build_geometry
     case = _load(args.case, args.set)
     geo = _build(case, build_geometry)
-    _, _, notes = _build(case, lambda c: place_boundaries(geo, c, c.fluid.gravity_m_s2, c.time.end_time_s))
+    _, _, notes = _build(case, lambda c: place_boundaries(geo, c, c.fluid.gravity_m_s2))
     geo.warnings.extend(notes)
     _build(case, lambda c: place_bodies(geo, c))
     for w in geo.warnings:
@@ -90,29 +93,69 @@ def cmd_validate(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from mpsfloe.simulation import RunError, Simulation, prepare_run_dir
-    case = _load(args.case, args.set, args.end_time)
-    out = args.out or Path("runs") / case.case.name
-    try:
-        out = prepare_run_dir(out, args.overwrite)
-    except RunError as exc:
-        print(f"mpsfloe: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    sim = _build(case, lambda c: Simulation(c, out))
+    from mpsfloe.checkpoint import CheckpointError
+    from mpsfloe.simulation import RunError, RunInterrupted, Simulation, prepare_run_dir
+    if (args.case is None) == (args.resume is None):
+        raise CaseError("give either a case to run or --resume RUN_DIR")
+    if args.resume is not None:
+        sim = _resume(args)
+        out = args.resume
+        print(f"{sim.case.case.name}: resuming at t = {sim.time_s:.4f} s (step {sim.steps}) from "
+              f"{sim.resumed_from}, to t = {sim.end_time_s:g} s", flush=True)
+    else:
+        case = _load(args.case, args.set, args.end_time)
+        out = args.out or Path("runs") / case.case.name
+        try:
+            out = prepare_run_dir(out, args.overwrite)
+        except RunError as exc:
+            print(f"mpsfloe: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        sim = _build(case, lambda c: Simulation(c, out))
+        counts = sim.particles.counts_by_kind()
+        print(f"{case.case.name}: {sim.particles.count} particles "
+              f"({', '.join(f'{k} {v}' for k, v in counts.items())}), d = {case.particles.spacing_m:g} m, "
+              f"to t = {sim.end_time_s:g} s -> {out}", flush=True)
     for w in sim.geometry.warnings:
         print(f"warning: {w}", file=sys.stderr)
-    counts = sim.particles.counts_by_kind()
-    print(f"{case.case.name}: {sim.particles.count} particles ({', '.join(f'{k} {v}' for k, v in counts.items())}), "
-          f"d = {case.particles.spacing_m:g} m, to t = {sim.end_time_s:g} s -> {out}", flush=True)
     try:
         summary = sim.run(progress=not args.quiet)
     except RunError as exc:
         print(f"mpsfloe: run failed: {exc}", file=sys.stderr)
         return EXIT_RUN_FAILED
+    except RunInterrupted as exc:
+        print(f"mpsfloe: {exc}", file=sys.stderr)
+        return 128 + exc.signum
+    except CheckpointError as exc:
+        print(f"mpsfloe: error: {exc}", file=sys.stderr)
+        return EXIT_RUN_FAILED
     print(f"done: {summary['steps']} steps in {summary['wall_time_s']:.1f} s "
           f"({summary['ms_per_step']:.1f} ms/step, {summary['particle_steps_per_s']:.3g} particle-steps/s); "
           f"outputs in {out}")
     return 0
+
+
+def _resume(args):
+    """A Simulation rebuilt from RUN_DIR/case.json (plus --set, --end-time), loaded with
+    the newest good checkpoint."""
+    import json
+    from mpsfloe.checkpoint import CheckpointError
+    from mpsfloe.config import load_case_data
+    from mpsfloe.simulation import Simulation
+    case_file = args.resume / "case.json"
+    try:
+        data = json.loads(case_file.read_text())
+    except (OSError, ValueError) as exc:
+        raise CaseError(f"--resume {args.resume}: cannot read {case_file} ({exc})") from None
+    overrides = list(args.set)
+    if args.end_time is not None:
+        overrides.append(f"time.end_time_s={args.end_time!r}")
+    case = load_case_data(data, str(case_file), overrides)
+    sim = _build(case, lambda c: Simulation(c, args.resume))
+    try:
+        sim.resume()
+    except CheckpointError as exc:
+        raise CaseError(f"--resume {args.resume}: {exc}") from None
+    return sim
 
 
 def main(argv=None) -> int:
@@ -129,5 +172,6 @@ def main(argv=None) -> int:
         print(f"mpsfloe: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print("mpsfloe: interrupted", file=sys.stderr)
+        print("mpsfloe: interrupted at once; the run keeps its last checkpoint "
+              "(resume with 'mpsfloe run --resume RUN_DIR')", file=sys.stderr)
         return 130

@@ -10,7 +10,7 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictStr, ValidationError, model_validator
 
 BUILTIN_DIR = Path(__file__).parent / "cases"
 MAX_LATTICE_POINTS = 2.0e7
@@ -24,15 +24,15 @@ class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(ge=0, allow_inf_nan=False)]
-Finite = Annotated[float, Field(allow_inf_nan=False)]
+Positive = Annotated[float, Field(strict=True, gt=0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(strict=True, ge=0, allow_inf_nan=False)]
+Finite = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 Point = tuple[Finite, Finite]
 
 
 class CaseInfo(Strict):
-    name: str
-    description: str = ""
+    name: StrictStr
+    description: StrictStr = ""
 
 
 class Domain(Strict):
@@ -54,41 +54,41 @@ class Domain(Strict):
 
 class ParticlesCfg(Strict):
     spacing_m: Positive
-    wall_rows: Annotated[int, Field(ge=1, le=10)] = 2
-    dummy_rows: Annotated[int, Field(ge=0, le=10)] = 2
+    wall_rows: Annotated[int, Field(strict=True, ge=1, le=10)] = 2
+    dummy_rows: Annotated[int, Field(strict=True, ge=0, le=10)] = 2
 
 
 class FluidCfg(Strict):
     density_kg_m3: Positive = 1000.0
     kinematic_viscosity_m2_s: NonNegative = 1.0e-6
-    gravity_m_s2: Annotated[float, Field(ge=0, le=100, allow_inf_nan=False)] = 9.81
+    gravity_m_s2: Annotated[float, Field(strict=True, ge=0, le=100, allow_inf_nan=False)] = 9.81
 
 
 class MPSCfg(Strict):
     """Model choices; the defaults are the standard MPS of Koshizuka & Oka (1996)."""
-    radius_number_density_d: Annotated[float, Field(gt=1, le=6, allow_inf_nan=False)] = 2.1
-    radius_laplacian_d: Annotated[float, Field(gt=1, le=6, allow_inf_nan=False)] = 3.1
-    surface_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.97
+    radius_number_density_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 2.1
+    radius_laplacian_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 3.1
+    surface_threshold: Annotated[float, Field(strict=True, gt=0, lt=1)] = 0.97
     source_term: Literal["density", "mixed"] = "density"
     wall_pressure: Literal["hydrostatic", "reference"] = "hydrostatic"
-    pressure_relaxation: Annotated[float, Field(gt=0, le=1)] = 0.2
-    compressibility_1_Pa: Annotated[float, Field(ge=0, le=1e-6)] = 0.45e-9
+    pressure_relaxation: Annotated[float, Field(strict=True, gt=0, le=1)] = 0.2
+    compressibility_1_Pa: Annotated[float, Field(strict=True, ge=0, le=1e-6)] = 0.45e-9
     negative_pressure: Literal["clamp", "keep"] = "clamp"
     gradient: Literal["min_pressure", "difference"] = "min_pressure"
     collision: Literal["standard", "off"] = "standard"
-    collision_distance_d: Annotated[float, Field(gt=0, lt=1)] = 0.5
-    restitution: Annotated[float, Field(ge=0, le=1)] = 0.2
+    collision_distance_d: Annotated[float, Field(strict=True, gt=0, lt=1)] = 0.5
+    restitution: Annotated[float, Field(strict=True, ge=0, le=1)] = 0.2
 
 
 class SolverCfg(Strict):
     method: Literal["cg_amg", "cg_jacobi", "direct"] = "cg_amg"
-    relative_tolerance: Annotated[float, Field(gt=0, lt=1)] = 1.0e-6
-    max_iterations: Annotated[int, Field(ge=1)] = 2000
+    relative_tolerance: Annotated[float, Field(strict=True, gt=0, lt=1)] = 1.0e-6
+    max_iterations: Annotated[int, Field(strict=True, ge=1)] = 2000
 
 
 class TimeCfg(Strict):
     end_time_s: Positive
-    courant: Annotated[float, Field(gt=0, le=1)] = 0.2
+    courant: Annotated[float, Field(strict=True, gt=0, le=1)] = 0.2
     max_dt_s: Positive = 1.0e-3
     fixed_dt_s: Positive | None = None
 
@@ -97,13 +97,29 @@ class OutputCfg(Strict):
     interval_s: Positive = 0.05
     body_interval_s: Positive = 0.01
     gauge_interval_s: Positive = 0.01
-    vtu: bool = True
-    sort_interval_steps: Annotated[int, Field(ge=1)] = 10
+    vtu: StrictBool = True
+    sort_interval_steps: Annotated[int, Field(strict=True, ge=1)] = 10
+
+
+class CheckpointCfg(Strict):
+    """Checkpoints in RUN_DIR/checkpoints: every interval_wall_s of wall-clock time and,
+    if given, every interval_s of simulated time; the newest `keep` are kept."""
+    interval_wall_s: Positive = 300.0
+    interval_s: Positive | None = None
+    keep: Annotated[int, Field(strict=True, ge=1, le=100)] = 2
+
+
+class WatchdogCfg(Strict):
+    """Stops a run whose largest speed exceeds speed_factor times the expected speed:
+    expected_speed_m_s, or by default the largest of sqrt(2 g H) over the domain height
+    H, the inflow speed and the paddle's top speed."""
+    speed_factor: Annotated[float, Field(strict=True, gt=1, allow_inf_nan=False)] = 4.0
+    expected_speed_m_s: Positive | None = None
 
 
 class Rectangle(Strict):
     type: Literal["rectangle"]
-    name: str = ""
+    name: StrictStr = ""
     x_min_m: Finite
     x_max_m: Finite
     y_min_m: Finite
@@ -121,7 +137,7 @@ class Rectangle(Strict):
 
 class Polygon(Strict):
     type: Literal["polygon"]
-    name: str = ""
+    name: StrictStr = ""
     vertices_m: Annotated[list[Point], Field(min_length=3)]
 
     @model_validator(mode="after")
@@ -149,7 +165,7 @@ class BodyCfg(Strict):
     """A floating rigid body: a rectangle (length x thickness about its centre, turned
     by angle_deg) or a polygon (vertices_m, in the domain's frame). Give either
     specific_gravity or density_kg_m3. `count` > 1 repeats it every `pitch_m`."""
-    name: str = ""
+    name: StrictStr = ""
     shape: Literal["rectangle", "polygon"] = "rectangle"
     length_m: Positive | None = None
     thickness_m: Positive | None = None
@@ -160,7 +176,7 @@ class BodyCfg(Strict):
     omega_rad_s: Finite = 0.0
     specific_gravity: Positive | None = None
     density_kg_m3: Positive | None = None
-    count: Annotated[int, Field(ge=1, le=100000)] = 1
+    count: Annotated[int, Field(strict=True, ge=1, le=100000)] = 1
     pitch_m: Point = (0.0, 0.0)
 
     @model_validator(mode="after")
@@ -184,7 +200,7 @@ class BodyCfg(Strict):
 class BodiesCfg(Strict):
     """Options of the floating-body module."""
     rigid_update: Literal["rotate", "seed"] = "rotate"
-    fluid_clearance_d: Annotated[float, Field(gt=0, le=2)] = 0.75
+    fluid_clearance_d: Annotated[float, Field(strict=True, gt=0, le=2)] = 0.75
 
 
 class WavemakerCfg(Strict):
@@ -201,8 +217,8 @@ class WavemakerCfg(Strict):
     wave: Literal["solitary", "cnoidal", "regular", "timeseries", "still"]
     height_m: Positive | None = None
     period_s: Positive | None = None
-    ramp_periods: Annotated[float, Field(ge=0)] = 2.0
-    file: str | None = None
+    ramp_periods: Annotated[float, Field(strict=True, ge=0)] = 2.0
+    file: StrictStr | None = None
     start_time_s: NonNegative = 0.0
 
     @model_validator(mode="after")
@@ -228,9 +244,9 @@ class InflowCfg(Strict):
     y_min_m: Finite
     depth_m: Positive
     velocity_m_s: Positive | None = None
-    profile: Annotated[list[tuple[Finite, Annotated[float, Field(gt=0, allow_inf_nan=False)]]],
+    profile: Annotated[list[tuple[Finite, Annotated[float, Field(strict=True, gt=0, allow_inf_nan=False)]]],
                        Field(min_length=2)] | None = None
-    rows: Annotated[int, Field(ge=2, le=20)] | None = None
+    rows: Annotated[int, Field(strict=True, ge=2, le=20)] | None = None
 
     @model_validator(mode="after")
     def _one_velocity(self):
@@ -244,7 +260,7 @@ class InflowCfg(Strict):
 class GaugeCfg(Strict):
     """A gauge at x_m: free-surface elevation and discharge there; with y_m, also the
     pressure at (x_m, y_m)."""
-    name: str = ""
+    name: StrictStr = ""
     x_m: Finite
     y_m: Finite | None = None
 
@@ -281,6 +297,8 @@ class Case(Strict):
     inflow: InflowCfg | None = None
     sinks: list[Region] = []
     gauges: list[GaugeCfg] = []
+    checkpoint: CheckpointCfg = CheckpointCfg()
+    watchdog: WatchdogCfg = WatchdogCfg()
 
     @model_validator(mode="after")
     def _inside(self):
@@ -456,6 +474,14 @@ def validate_case(data: dict, source: str) -> Case:
         first = _describe(errors[0])
         more = f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})" if len(errors) > 1 else ""
         raise CaseError(f"case file '{source}': {first}{more}") from None
+
+
+def load_case_data(data: dict, source: str, overrides: list[str] = ()) -> Case:
+    """Validate a case given as a dict (e.g. a run's case.json), after overrides."""
+    for text in overrides:
+        keys, value = parse_override(text)
+        apply_override(data, keys, value, text)
+    return validate_case(data, source)
 
 
 def load_case(name_or_path: str, overrides: list[str] = ()) -> tuple[Case, dict]:

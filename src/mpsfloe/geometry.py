@@ -40,6 +40,20 @@ class Geometry:
     particles: Particles
     outlines: list[tuple[str, np.ndarray]] = field(default_factory=list)  # (name, (k,2) polygon)
     warnings: list[str] = field(default_factory=list)
+    lattice: Lattice | None = None
+    solid_depth_d: np.ndarray | None = None   # (ny, nx): spacings into the solids, 0 in open space
+
+    def depth_at(self, pos_m: np.ndarray) -> np.ndarray:
+        """Depth into the static solids (in spacings) at the lattice point nearest each position."""
+        lat = self.lattice
+        d = lat.x_m[1] - lat.x_m[0]
+        ix = np.rint((pos_m[:, 0] - lat.x_m[0]) / d).astype(np.int64)
+        iy = np.rint((pos_m[:, 1] - lat.y_m[0]) / d).astype(np.int64)
+        ny, nx = lat.shape
+        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+        depth = np.zeros(pos_m.shape[0])
+        depth[inside] = self.solid_depth_d[iy[inside], ix[inside]]
+        return depth
 
 
 def lattice_for(case: Case) -> Lattice:
@@ -120,6 +134,8 @@ def build_geometry(case: Case) -> Geometry:
     open_ = in_domain & ~solid
     wall, dummy = classify_solid(solid.reshape(lat.shape), open_.reshape(lat.shape),
                                  case.particles.wall_rows, case.particles.dummy_rows)
+    solid_depth = (np.where(solid.reshape(lat.shape), distance_transform_edt(~open_.reshape(lat.shape)), 0.0)
+                   if open_.any() else np.zeros(lat.shape))
     fluid = np.zeros(len(pts), bool)
     velocity = np.zeros((len(pts), 2))
     for r in case.fluid_regions:   # a later region's velocity wins where regions overlap
@@ -137,4 +153,5 @@ def build_geometry(case: Case) -> Geometry:
     density = np.full(len(pos), case.fluid.density_kg_m3)
     vel = np.concatenate([velocity[fluid], np.zeros((wall.sum() + dummy.sum(), 2))])
     particles = Particles.from_arrays(pos, kind, density, vel_m_s=vel)
-    return Geometry(particles=particles, outlines=outlines, warnings=geo_warnings)
+    return Geometry(particles=particles, outlines=outlines, warnings=geo_warnings, lattice=lat,
+                    solid_depth_d=solid_depth.astype(np.float32))

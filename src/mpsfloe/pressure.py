@@ -29,6 +29,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -245,6 +247,8 @@ def pcg(A: _Csr, b, x0, precondition, rtol: float, max_iterations: int):
         rn = float(np.linalg.norm(r))
         if rn <= target:
             return x, k, rn / nb, True
+        if not math.isfinite(rn):
+            return x, k, rn, False
         z = precondition(r)
         rz_new = float(r @ z)
         p *= rz_new / rz

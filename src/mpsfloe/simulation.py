@@ -1,9 +1,11 @@
-"""The run: setup, time-step control, output schedule, progress and summary."""
+"""The run: setup, time-step control, output schedule, checkpoints, progress and summary."""
 from __future__ import annotations
 
 import math
 import shutil
+import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,30 +15,31 @@ from threadpoolctl import threadpool_limits
 
 from mpsfloe.bodies import RigidBodies, place_bodies
 from mpsfloe.boundaries import in_sinks, place_boundaries
-from mpsfloe.gauges import Gauges
+from mpsfloe.checkpoint import newest_checkpoint, write_checkpoint
 from mpsfloe.config import Case
+from mpsfloe.errors import RunError, RunInterrupted
+from mpsfloe.gauges import Gauges
 from mpsfloe.geometry import Geometry, build_geometry
-from mpsfloe.output.series import (BODY_COLUMNS, GAUGE_COLUMNS, INFLOW_COLUMNS, PADDLE_COLUMNS,
-                                   CsvSeries, body_rows)
 from mpsfloe.kernels.neighbors import NeighborList
 from mpsfloe.kernels.operators import number_density
 from mpsfloe.model import Model
 from mpsfloe.output.files import atomic_write_json
+from mpsfloe.output.series import (BODY_COLUMNS, GAUGE_COLUMNS, INFLOW_COLUMNS, PADDLE_COLUMNS,
+                                   CsvSeries, body_rows)
 from mpsfloe.output.vtk import PvdSeries, write_vtu
-from mpsfloe.state import BODY, KIND_NAMES, Particles
-from mpsfloe.step import PhaseTimer, advance, moving_mask
 from mpsfloe.pressure import PressureSolveError, PressureSolver
+from mpsfloe.state import ARRAY_FIELDS, KIND_NAMES, Particles
+from mpsfloe.step import PhaseTimer, advance, moving_mask
+from mpsfloe.watchdog import Watchdog, expected_speed_m_s
 
-
-class RunError(RuntimeError):
-    """The run cannot go on (instability, particles lost, solver failure)."""
-
+__all__ = ["RunError", "RunInterrupted", "Simulation", "prepare_run_dir"]
 
 RUN_MARKERS = ("summary.json", "case.json", "particles.pvd")
 
 
 def prepare_run_dir(out_dir: Path, overwrite: bool) -> Path:
-    """Create the run directory; refuse one that holds another run unless overwrite."""
+    """Create the run directory; refuse one that holds another run unless overwrite
+    (then it is emptied: a run directory only ever holds one run)."""
     out_dir = Path(out_dir)
     if out_dir.exists() and any((out_dir / m).exists() for m in RUN_MARKERS):
         if not overwrite:
@@ -60,6 +63,11 @@ class Schedule:
     def advance(self) -> None:
         self.count += 1
         self.next_s = self.count * self.interval_s
+
+    def skip_past(self, t_s: float) -> None:
+        """Advance until the next time lies after t_s."""
+        while self.due(t_s):
+            self.advance()
 
 
 class Progress:
@@ -102,8 +110,7 @@ class Simulation:
         self.model = Model.from_case(case)
         self.end_time_s = end_time_s if end_time_s is not None else case.time.end_time_s
         self.geometry: Geometry = build_geometry(case)
-        self.paddle, self.inflow, notes = place_boundaries(self.geometry, case, case.fluid.gravity_m_s2,
-                                                           self.end_time_s)
+        self.paddle, self.inflow, notes = place_boundaries(self.geometry, case, case.fluid.gravity_m_s2)
         self.geometry.warnings.extend(notes)
         shapes = place_bodies(self.geometry, case)
         self.particles: Particles = self.geometry.particles
@@ -131,14 +138,29 @@ class Simulation:
         self.initial_counts = self.particles.counts_by_kind()
         self.body_samples = Schedule(case.output.body_interval_s)
         self.gauge_samples = Schedule(case.output.gauge_interval_s)
+        self.checkpoints = Schedule(case.checkpoint.interval_s or math.inf, next_s=math.inf)
+        if case.checkpoint.interval_s is not None:
+            self.checkpoints.advance()
+        self.watchdog = Watchdog(case, self.geometry, self.bodies.names,
+                                 expected_speed_m_s(case, self.paddle, self.inflow))
         self.series: dict[str, CsvSeries] = {}
-        if self.out_dir is not None:
-            for name, columns, wanted in (("bodies", BODY_COLUMNS, self.bodies.count > 0),
-                                          ("gauges", GAUGE_COLUMNS, self.gauges.count > 0),
-                                          ("paddle", PADDLE_COLUMNS, self.paddle is not None),
-                                          ("inflow", INFLOW_COLUMNS, self.inflow is not None)):
-                if wanted:
-                    self.series[name] = CsvSeries(self.out_dir / f"{name}.csv", columns)
+        self.resumed_from: Path | None = None
+        self.last_checkpoint: tuple[Path, float] | None = None
+        self.wall_before_s = 0.0       # wall time of the run's earlier sessions (resume)
+        self.rebuilt = False           # the last step ended with a rebuild (a checkpoint point)
+        self.stop_signal: int | None = None
+
+    def open_series(self, offsets: dict[str, int] | None = None) -> None:
+        """Create the CSV series (or reopen them at a checkpoint's offsets)."""
+        if self.out_dir is None:
+            return
+        for name, columns, wanted in (("bodies", BODY_COLUMNS, self.bodies.count > 0),
+                                      ("gauges", GAUGE_COLUMNS, self.gauges.count > 0),
+                                      ("paddle", PADDLE_COLUMNS, self.paddle is not None),
+                                      ("inflow", INFLOW_COLUMNS, self.inflow is not None)):
+            if wanted:
+                self.series[name] = CsvSeries(self.out_dir / f"{name}.csv", columns,
+                                              None if offsets is None else offsets[name])
 
     # -- time step control
     def choose_dt(self) -> float:
@@ -160,28 +182,7 @@ class Simulation:
 
     # -- checks after each step
     def check_state(self) -> None:
-        s = self.particles
-        if not np.isfinite(s.pos_m).all() or not np.isfinite(s.vel_m_s).all():
-            bad = s.id[~np.isfinite(s.pos_m).all(axis=1) | ~np.isfinite(s.vel_m_s).all(axis=1)]
-            raise RunError(f"step {self.steps}, t = {self.time_s:.4f} s: non-finite position or "
-                           f"velocity (particle ids {bad[:5].tolist()}); try a smaller "
-                           "time.courant or time.max_dt_s")
-        dom = self.case.domain
-        p = s.pos_m
-        out = moving_mask(s.kind) & ((p[:, 0] < dom.x_min_m) | (p[:, 0] > dom.x_max_m)
-                                     | (p[:, 1] < dom.y_min_m) | (p[:, 1] > dom.y_max_m))
-        if (out & (s.kind == BODY)).any():
-            k = int(s.body[out & (s.kind == BODY)][0])
-            raise RunError(f"step {self.steps}, t = {self.time_s:.4f} s: body '{self.bodies.names[k]}' "
-                           "left the domain; enlarge the domain")
-        if out.any():
-            if dom.on_exit == "remove":
-                self.removed["left_domain"] += int(out.sum())
-                s.keep(~out)
-            else:
-                raise RunError(f"step {self.steps}, t = {self.time_s:.4f} s: {int(out.sum())} particles "
-                               f"left the domain (ids {s.id[out][:5].tolist()}); enlarge the domain "
-                               "or set domain.on_exit = \"remove\"")
+        self.removed["left_domain"] += self.watchdog.check(self.particles, self.steps, self.time_s)
 
     @property
     def samples_gauges(self) -> bool:
@@ -250,6 +251,7 @@ class Simulation:
             info = advance(self.particles, self.model, self.nlist, self.solver, dt, self.timer,
                            self.bodies)
         except PressureSolveError as exc:
+            self.check_state()   # a non-finite state is the cause to report, if there is one
             raise RunError(f"step {self.steps}, t = {self.time_s:.4f} s: {exc}; try a smaller "
                            "time.courant or a larger solver.max_iterations") from None
         self.time_s += dt
@@ -257,22 +259,117 @@ class Simulation:
         self.dts.append(dt)
         self.ppe_iterations.append(info.ppe_iterations)
         self.check_state()
-        if (self.steps % self.case.output.sort_interval_steps == 0
-                or (self.inflow is not None and self.inflow.rows_overdue())):
+        self.rebuilt = (self.steps % self.case.output.sort_interval_steps == 0
+                        or (self.inflow is not None and self.inflow.rows_overdue()))
+        if self.rebuilt:
             self.rebuild_particles()
 
+    # -- checkpoints
+    def checkpoint_state(self) -> tuple[dict, dict]:
+        """(arrays, record): everything the run needs to go on exactly as it would have."""
+        s = self.particles
+        arrays = {f"particles.{k}": getattr(s, k) for k in ARRAY_FIELDS}
+        arrays["run.dts"] = np.asarray(self.dts, dtype=np.float64)
+        arrays["run.ppe_iterations"] = np.asarray(self.ppe_iterations, dtype=np.int64)
+        record = {"version": 1, "case": self.case.case.name, "time_s": self.time_s, "steps": self.steps,
+                  "end_time_s": self.end_time_s, "next_id": s.next_id, "removed": self.removed,
+                  "initial_counts": self.initial_counts,
+                  "schedules": {k: [getattr(self, k).next_s, getattr(self, k).count]
+                                for k in ("snapshots", "body_samples", "gauge_samples", "checkpoints")},
+                  "wall_s": self.wall_before_s + self._session_wall_s(),
+                  "pvd": self.pvd.entries if self.pvd is not None else [],
+                  "series": {k: v.offset for k, v in self.series.items()}}
+        if self.bodies.count:
+            a, r = self.bodies.state()
+            arrays |= a
+            record["bodies"] = r
+        if self.inflow is not None:
+            a, r = self.inflow.state()
+            arrays |= a
+            record["inflow"] = r
+        if self.paddle is not None:
+            record["paddle"] = self.paddle.state()
+        if self.gauges.still_m is not None:
+            arrays["gauges.still_m"] = self.gauges.still_m
+        return arrays, record
+
+    def write_checkpoint(self) -> Path:
+        arrays, record = self.checkpoint_state()
+        path = write_checkpoint(self.out_dir, self.steps, arrays, record, self.case.checkpoint.keep)
+        self.last_checkpoint = (path, self.time_s)
+        self._last_checkpoint_wall = time.perf_counter()
+        return path
+
+    def resume(self) -> Path:
+        """Load the newest good checkpoint of out_dir into this (freshly built) simulation."""
+        path, arrays, record = newest_checkpoint(self.out_dir)
+        fields = {k: arrays[f"particles.{k}"] for k in ARRAY_FIELDS}
+        self.particles = Particles(**fields, next_id=record["next_id"])
+        self.time_s, self.steps = record["time_s"], record["steps"]
+        self.dts = arrays["run.dts"].tolist()
+        self.ppe_iterations = arrays["run.ppe_iterations"].tolist()
+        self.removed = record["removed"]
+        self.initial_counts = record["initial_counts"]
+        for k, (next_s, count) in record["schedules"].items():
+            getattr(self, k).next_s, getattr(self, k).count = next_s, count
+        self.wall_before_s = record["wall_s"]
+        if self.bodies.count:
+            self.bodies.restore(arrays, record["bodies"])
+        if self.inflow is not None:
+            self.inflow.restore(arrays, record["inflow"])
+        if self.paddle is not None:
+            self.paddle.restore(record["paddle"])
+        if "gauges.still_m" in arrays:
+            self.gauges.still_m = np.array(arrays["gauges.still_m"])
+        if self.pvd is not None:
+            self.pvd = PvdSeries(self.pvd.path, record["pvd"])
+        self.open_series(record["series"])
+        # the state right after a rebuild: a fresh neighbour list and preconditioner
+        self.nlist.build(self.particles.pos_m)
+        self.solver.invalidate()
+        self.resumed_from = path
+        self.last_checkpoint = (path, self.time_s)
+        return path
+
+    def _checkpoint_due(self) -> bool:
+        if self.stop_signal is not None:
+            return True
+        if time.perf_counter() - self._last_checkpoint_wall >= self.case.checkpoint.interval_wall_s:
+            return True
+        return self.checkpoints.due(self.time_s)
+
+    def _session_wall_s(self) -> float:
+        return time.perf_counter() - self._t0 if hasattr(self, "_t0") else 0.0
+
+    def _on_signal(self, signum, frame) -> None:
+        if self.stop_signal is not None:
+            raise KeyboardInterrupt   # a second signal: stop at once
+        self.stop_signal = signum
+        print(f"mpsfloe: {signal.Signals(signum).name} received: stopping at the next checkpoint "
+              "point (a few steps); send it again to stop at once", file=sys.stderr, flush=True)
+
+    def _where_to_resume(self) -> str:
+        if self.last_checkpoint is None:
+            return "no checkpoint was written"
+        path, t = self.last_checkpoint
+        return (f"the last good checkpoint (t = {t:.4f} s) is {path}; resume with "
+                f"'mpsfloe run --resume {self.out_dir}'")
+
+    # -- the run
     def run(self, progress: bool = False) -> dict:
-        """Advance to the end time, writing outputs on schedule; return the summary."""
+        """Advance to the end time, writing outputs and checkpoints on schedule; return the summary.
+
+        Raises RunError (the watchdog, a failed solve, outputs that cannot be written) and
+        RunInterrupted (SIGINT or SIGTERM: a checkpoint is written first)."""
+        handlers = {}
+        if self.out_dir is not None and threading.current_thread() is threading.main_thread():
+            handlers = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
         bar = Progress(self.end_time_s, progress, self.case.case.name)
-        with threadpool_limits(limits=1, user_api="blas"):
-            if self.out_dir is not None:
-                atomic_write_json(self.out_dir / "case.json", self.case.model_dump(mode="json"))
-            self.write_snapshot()
-            self.sample_bodies()
-            if self.samples_gauges:
-                self.sample_gauges()
-            t0 = time.perf_counter()
-            try:
+        self._t0 = self._last_checkpoint_wall = time.perf_counter()
+        try:
+            with threadpool_limits(limits=1, user_api="blas"):
+                if self.resumed_from is None:
+                    self.start_outputs()
                 while self.time_s < self.end_time_s - 1e-12:
                     self.step()
                     if self.snapshots.due(self.time_s) or self.time_s >= self.end_time_s - 1e-12:
@@ -281,20 +378,60 @@ class Simulation:
                         self.sample_bodies()
                     if self.samples_gauges and self.gauge_samples.due(self.time_s):
                         self.sample_gauges()
-                    wall = time.perf_counter() - t0
-                    rate = self.steps / wall if wall > 0 else 0.0
-                    eta = wall / self.time_s * (self.end_time_s - self.time_s) if self.time_s > 0 else 0.0
+                    if self.out_dir is not None and self.rebuilt and self._checkpoint_due():
+                        self.checkpoints.skip_past(self.time_s)
+                        path = self.write_checkpoint()
+                        if self.stop_signal is not None:
+                            raise RunInterrupted(self.stop_signal, (
+                                f"stopped by {signal.Signals(self.stop_signal).name} at step {self.steps}, "
+                                f"t = {self.time_s:.4f} s; checkpoint {path}; resume with "
+                                f"'mpsfloe run --resume {self.out_dir}'"))
+                    wall = self._session_wall_s()
+                    done = self.time_s - (self.last_checkpoint[1] if self.resumed_from else 0.0)
+                    rate = self.steps / (self.wall_before_s + wall) if wall > 0 else 0.0
+                    eta = wall / done * (self.end_time_s - self.time_s) if done > 0 else 0.0
                     bar.update(self.time_s, self.dts[-1], rate, self.particles.count,
                                self.ppe_iterations[-1], eta)
-            finally:
-                bar.close()
-                for series in self.series.values():
-                    series.close()
-            self.wall_s = time.perf_counter() - t0
-        summary = self.summary()
-        if self.out_dir is not None:
-            atomic_write_json(self.out_dir / "summary.json", summary)
+                self.wall_s = self.wall_before_s + self._session_wall_s()
+                summary = self.summary()
+                if self.out_dir is not None:
+                    atomic_write_json(self.out_dir / "summary.json", summary)
+        except RunError as exc:
+            raise RunError(f"{exc}{self._failure_state()}; {self._where_to_resume()}") from None
+        except OSError as exc:
+            raise RunError(f"step {self.steps}, t = {self.time_s:.4f} s: cannot write the outputs in "
+                           f"'{self.out_dir}': {exc.strerror or exc}; no file was left half-written; "
+                           f"{self._where_to_resume()} once there is room") from None
+        finally:
+            bar.close()
+            for series in self.series.values():
+                series.close()
+            for sig, handler in handlers.items():
+                signal.signal(sig, handler)
         return summary
+
+    def start_outputs(self) -> None:
+        """case.json, the first snapshot and samples, and a checkpoint at t = 0."""
+        self.open_series()
+        if self.out_dir is not None:
+            atomic_write_json(self.out_dir / "case.json", self.case.model_dump(mode="json"))
+        self.write_snapshot()
+        self.sample_bodies()
+        if self.samples_gauges:
+            self.sample_gauges()
+        if self.out_dir is not None:
+            self.write_checkpoint()
+
+    def _failure_state(self) -> str:
+        """Write the state at a failure as a VTU; returns a note for the message."""
+        if self.out_dir is None:
+            return ""
+        path = self.out_dir / f"failure_step_{self.steps:08d}.vtu"
+        try:
+            write_vtu(path, self.particles)
+        except OSError:
+            return ""
+        return f"; the state at the failure is in {path}"
 
     def summary(self) -> dict:
         steps = max(self.steps, 1)
@@ -316,6 +453,8 @@ class Simulation:
                      "mean": float(np.mean(self.dts)) if self.dts else 0.0},
             "ppe_iterations": {"mean": float(np.mean(self.ppe_iterations)) if self.ppe_iterations else 0.0,
                                "max": max(self.ppe_iterations, default=0)},
+            "resumed_from": str(self.resumed_from) if self.resumed_from else None,
+            "last_checkpoint": str(self.last_checkpoint[0]) if self.last_checkpoint else None,
             "neighbor_list_builds": self.nlist.builds,
             "preconditioner_builds": self.solver.builds,
             "snapshots": self.snapshots.count,

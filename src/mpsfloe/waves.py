@@ -199,6 +199,11 @@ class PaddleMotion:
     def stroke_m(self) -> float:
         return float(self.displacement_m[-1] - self.displacement_m[0])
 
+    @property
+    def max_speed_m_s(self) -> float:
+        t = np.linspace(self.time_s[0], self.time_s[-1], 4 * self.time_s.size)
+        return float(np.abs(self._spline(t, 1)).max())
+
     def displacement(self, t_s: float) -> float:
         t = min(max(t_s, self.time_s[0]), self.time_s[-1])
         return float(self._spline(t))
@@ -259,17 +264,46 @@ def cnoidal_paddle(height_m: float, period_s: float, depth_m: float,
                         f"c = {wave.celerity_m_s:.3f} m/s, stroke {xi[-1]:.4f} m)", warning)
 
 
-def regular_paddle(height_m: float, period_s: float, depth_m: float, duration_s: float,
-                   ramp_periods: float = 2.0, g_m_s2: float = 9.81) -> PaddleMotion:
-    """Regular linear waves: xi = (S/2) r(t) sin(omega t), S from Biesel's transfer
-    function, r a half-cosine ramp over `ramp_periods` periods."""
+@dataclass
+class RegularMotion:
+    """Regular linear waves: xi = (S/2) r(t) sin(omega t), r a half-cosine ramp from 0 to
+    1 over `ramp_s` (analytic, so it does not depend on the run's length)."""
+    stroke_m: float
+    omega_rad_s: float
+    ramp_s: float
+    description: str
+    warning: str | None = None
+
+    def _ramp(self, t):
+        if self.ramp_s <= 0 or t >= self.ramp_s:
+            return 1.0, 0.0
+        a = math.pi / self.ramp_s
+        return 0.5 * (1.0 - math.cos(a * t)), 0.5 * a * math.sin(a * t)
+
+    def displacement(self, t_s: float) -> float:
+        r, _ = self._ramp(max(t_s, 0.0))
+        return 0.5 * self.stroke_m * r * math.sin(self.omega_rad_s * max(t_s, 0.0))
+
+    def velocity(self, t_s: float) -> float:
+        if t_s <= 0:
+            return 0.0
+        r, dr = self._ramp(t_s)
+        w = self.omega_rad_s
+        return 0.5 * self.stroke_m * (dr * math.sin(w * t_s) + r * w * math.cos(w * t_s))
+
+    @property
+    def max_speed_m_s(self) -> float:
+        return 0.5 * self.stroke_m * self.omega_rad_s * (1.0 + (math.pi / self.omega_rad_s / self.ramp_s
+                                                                if self.ramp_s > 0 else 0.0))
+
+
+def regular_paddle(height_m: float, period_s: float, depth_m: float, ramp_periods: float = 2.0,
+                   g_m_s2: float = 9.81) -> RegularMotion:
+    """Regular linear waves of height H and period T: the stroke S from Biesel's transfer
+    function, a half-cosine ramp over `ramp_periods` periods."""
     k = linear_wavenumber(period_s, depth_m, g_m_s2)
     stroke = height_m / biesel_piston_ratio(k, depth_m)
-    omega = 2.0 * math.pi / period_s
-    t = np.linspace(0.0, duration_s, max(int(duration_s / period_s * 64), 64) + 1)
-    ramp = np.where(t < ramp_periods * period_s,
-                    0.5 * (1.0 - np.cos(np.pi * t / (ramp_periods * period_s))), 1.0)
-    return PaddleMotion(t, 0.5 * stroke * ramp * np.sin(omega * t),
-                        f"regular waves H = {height_m:g} m, T = {period_s:g} s in h = {depth_m:g} m "
-                        f"(L = {2 * math.pi / k:.3f} m, stroke {stroke:.4f} m)",
-                        breaking_warning(height_m, depth_m, 2.0 * math.pi / k))
+    return RegularMotion(stroke, 2.0 * math.pi / period_s, ramp_periods * period_s,
+                         f"regular waves H = {height_m:g} m, T = {period_s:g} s in h = {depth_m:g} m "
+                         f"(L = {2 * math.pi / k:.3f} m, stroke {stroke:.4f} m)",
+                         breaking_warning(height_m, depth_m, 2.0 * math.pi / k))

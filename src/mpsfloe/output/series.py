@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 BODY_COLUMNS = ("time_s", "body", "name", "x_m", "y_m", "angle_deg", "vx_m_s", "vy_m_s",
@@ -19,18 +20,42 @@ def _cell(value) -> str:
 
 
 class CsvSeries:
-    """A CSV file with a header of `columns`; rows are dicts keyed by column."""
+    """A CSV file with a header of `columns`; rows are dicts keyed by column.
 
-    def __init__(self, path: Path, columns: tuple[str, ...]):
+    `resume_at` (bytes) reopens an existing file cut back to that length, so a resumed
+    run continues the file exactly where its checkpoint was taken. A write that fails
+    (a full disk) is rolled back, so the file never ends in a partial row.
+    """
+
+    def __init__(self, path: Path, columns: tuple[str, ...], resume_at: int | None = None):
         self.path = Path(path)
         self.columns = columns
-        self.fh = open(self.path, "w", buffering=1)
-        self.fh.write(",".join(columns) + "\n")
-        self.fh.flush()
+        if resume_at is None:
+            self.fh = open(self.path, "w")
+            self._write(",".join(columns) + "\n")
+        else:
+            os.truncate(self.path, resume_at)
+            self.fh = open(self.path, "a")
+
+    @property
+    def offset(self) -> int:
+        """Bytes written so far."""
+        return self.fh.tell()
+
+    def _write(self, text: str) -> None:
+        start = self.fh.tell()
+        try:
+            self.fh.write(text)
+            self.fh.flush()
+        except OSError:
+            try:
+                self.fh.truncate(start)
+            except OSError:
+                pass
+            raise
 
     def append(self, rows: list[dict]) -> None:
-        self.fh.write("".join(",".join(_cell(r[c]) for c in self.columns) + "\n" for r in rows))
-        self.fh.flush()
+        self._write("".join(",".join(_cell(r[c]) for c in self.columns) + "\n" for r in rows))
 
     def close(self) -> None:
         if not self.fh.closed:

@@ -26,19 +26,26 @@ def write_vtu(path: Path, s: Particles) -> None:
                     "number_density": s.number_density},
     )
     tmp = path.with_name(f".{path.stem}.tmp.vtu")
-    meshio.write(tmp, mesh, file_format="vtu", binary=True, compression="zlib")
-    os.replace(tmp, path)
+    try:
+        meshio.write(tmp, mesh, file_format="vtu", binary=True, compression="zlib")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():   # the write failed: leave no temporary behind
+            tmp.unlink()
 
 
 class PvdSeries:
     """The .pvd collection: one entry per snapshot, rewritten atomically after each."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, entries=()):
         self.path = Path(path)
-        self.entries: list[tuple[float, str]] = []
+        self.entries: list[tuple[float, str]] = [tuple(e) for e in entries]
 
     def add(self, time_s: float, filename: str) -> None:
         self.entries.append((time_s, filename))
+        self.write()
+
+    def write(self) -> None:
         rows = "\n".join(f'    <DataSet timestep="{t:.9g}" group="" part="0" file="{f}"/>'
                          for t, f in self.entries)
         atomic_write_text(self.path, '<?xml version="1.0"?>\n'

@@ -1,0 +1,83 @@
+"""The instability watchdog: checks after every step that stop a run going wrong.
+
+Each check raises RunError with the step, the time, what failed, the particles or
+body involved, and what to try. Checked: non-finite positions, velocities or
+pressures; moving particles leaving the domain (an error, or removed when
+domain.on_exit = "remove"); fluid crossing a wall (a fluid particle more than 1.5
+spacings deep in a static solid); a body overlapping a wall (the same, for a body
+particle); the largest speed above watchdog.speed_factor times the expected speed.
+(A pressure solve that does not converge is reported by the step itself.)
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mpsfloe.errors import RunError
+from mpsfloe.state import BODY, FLUID, Particles
+
+CROSSED_DEPTH_D = 1.5
+
+
+def expected_speed_m_s(case, paddle, inflow) -> float:
+    """The speed scale of a case: watchdog.expected_speed_m_s, or the largest of the
+    free-fall speed over the domain height, the inflow speed and the paddle's top speed."""
+    if case.watchdog.expected_speed_m_s is not None:
+        return case.watchdog.expected_speed_m_s
+    height = case.domain.y_max_m - case.domain.y_min_m
+    scales = [math.sqrt(2.0 * case.fluid.gravity_m_s2 * height)]
+    if inflow is not None:
+        scales.append(float(inflow.speed_m_s.max()))
+    if paddle is not None:
+        scales.append(paddle.motion.max_speed_m_s)
+    return max(scales)
+
+
+class Watchdog:
+    def __init__(self, case, geometry, body_names: list[str], speed_scale_m_s: float):
+        self.case = case
+        self.geometry = geometry
+        self.body_names = body_names
+        self.max_speed_m_s = case.watchdog.speed_factor * speed_scale_m_s
+        self.speed_scale_m_s = speed_scale_m_s
+
+    def check(self, s: Particles, step: int, time_s: float) -> int:
+        """Raise RunError on a failed check; returns how many particles left the domain
+        and were removed (domain.on_exit = "remove")."""
+        where = f"step {step}, t = {time_s:.4f} s"
+        bad = ~(np.isfinite(s.pos_m).all(axis=1) & np.isfinite(s.vel_m_s).all(axis=1)
+                & np.isfinite(s.pressure_Pa))
+        if bad.any():
+            raise RunError(f"{where}: non-finite position, velocity or pressure (particle ids "
+                           f"{s.id[bad][:5].tolist()}); try a smaller time.courant or time.max_dt_s")
+        moving = (s.kind == FLUID) | (s.kind == BODY)
+        depth = self.geometry.depth_at(s.pos_m)
+        deep = moving & (depth > CROSSED_DEPTH_D)
+        if (deep & (s.kind == BODY)).any():
+            k = int(s.body[deep & (s.kind == BODY)][0])
+            raise RunError(f"{where}: body '{self.body_names[k]}' overlaps a wall; try a smaller "
+                           "time.courant, or more wall rows (particles.wall_rows)")
+        if deep.any():
+            raise RunError(f"{where}: {int(deep.sum())} fluid particles crossed a wall (ids "
+                           f"{s.id[deep][:5].tolist()}); try a smaller time.courant or more wall rows")
+        dom = self.case.domain
+        p = s.pos_m
+        out = moving & ((p[:, 0] < dom.x_min_m) | (p[:, 0] > dom.x_max_m)
+                        | (p[:, 1] < dom.y_min_m) | (p[:, 1] > dom.y_max_m))
+        if (out & (s.kind == BODY)).any():
+            k = int(s.body[out & (s.kind == BODY)][0])
+            raise RunError(f"{where}: body '{self.body_names[k]}' left the domain; enlarge the domain")
+        if out.any() and dom.on_exit != "remove":
+            raise RunError(f"{where}: {int(out.sum())} particles left the domain (ids "
+                           f"{s.id[out][:5].tolist()}); enlarge the domain or set domain.on_exit = \"remove\"")
+        speed = np.hypot(s.vel_m_s[:, 0], s.vel_m_s[:, 1])
+        fast = moving & ~out & (speed > self.max_speed_m_s)
+        if fast.any():
+            raise RunError(f"{where}: speed {speed[fast].max():.3g} m/s exceeds watchdog.speed_factor "
+                           f"x {self.speed_scale_m_s:.3g} m/s (particle ids {s.id[fast][:5].tolist()}); "
+                           "the run is unstable: try a smaller time.courant or time.max_dt_s, or a finer "
+                           "particles.spacing_m")
+        if out.any():
+            s.keep(~out)
+        return int(out.sum())

@@ -1,0 +1,247 @@
+"""Runs that never lose work: checkpoints, bit-identical resume, signals, kill -9,
+the watchdog, and outputs that are never half-written."""
+import errno
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import meshio
+import numpy as np
+import pytest
+
+from mpsfloe.checkpoint import newest_checkpoint
+from mpsfloe.config import load_case
+from mpsfloe.errors import RunError
+from mpsfloe.simulation import Simulation, prepare_run_dir
+from mpsfloe.state import BODY, FLUID
+
+FLOE = ('bodies=[{name="floe", length_m=0.1, thickness_m=0.04, center_m=[0.6, 0.1836],'
+        ' specific_gravity=0.91}]')
+# a coarse channel with inflow, weir, sink, gauges and a floe, 2 s
+RUN = ["open_channel", "--quiet", "--set", "time.end_time_s=2.0", "--set", FLOE,
+       "--set", "checkpoint.interval_s=0.25", "--set", "output.interval_s=0.25"]
+COMPARED = ("bodies.csv", "gauges.csv", "inflow.csv", "particles.pvd")
+
+
+def mpsfloe(*args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "mpsfloe", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+def last_time(csv_path) -> float:
+    try:
+        lines = csv_path.read_text().splitlines()
+        return float(lines[-1].split(",")[0]) if len(lines) > 1 else 0.0
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
+def wait_until(predicate, proc, timeout_s=300):
+    t0 = time.time()
+    while not predicate():
+        assert proc.poll() is None, proc.communicate()
+        assert time.time() - t0 < timeout_s
+        time.sleep(0.05)
+
+
+def assert_same_outputs(a, b):
+    for name in COMPARED:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+    vtus = sorted(p.name for p in a.glob("particles_*.vtu"))
+    assert vtus == sorted(p.name for p in b.glob("particles_*.vtu"))
+    for name in vtus:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+@pytest.fixture(scope="module")
+def straight(tmp_path_factory):
+    out = tmp_path_factory.mktemp("straight")
+    p = mpsfloe("run", *RUN, "--out", str(out))
+    _, err = p.communicate(timeout=600)
+    assert p.returncode == 0, err
+    return out
+
+
+def test_sigterm_checkpoint_and_resume_are_bit_identical(straight, tmp_path):
+    out = tmp_path / "run"
+    p = mpsfloe("run", *RUN, "--out", str(out))
+    wait_until(lambda: last_time(out / "bodies.csv") >= 1.0, p)
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 143, err
+    assert "resume with" in err and "Traceback" not in err
+    assert not (out / "summary.json").exists()          # it did stop before the end
+    path, _, record = newest_checkpoint(out)
+    assert 1.0 <= record["time_s"] < 2.0
+    r = mpsfloe("run", "--resume", str(out), "--quiet")
+    _, err = r.communicate(timeout=600)
+    assert r.returncode == 0, err
+    assert_same_outputs(straight, out)
+
+
+def test_kill_9_then_resume_finishes_identically(straight, tmp_path):
+    out = tmp_path / "run"
+    p = mpsfloe("run", *RUN, "--out", str(out))
+    ckpts = out / "checkpoints"
+    # wait for a checkpoint after t = 0 (steps > 0), then kill without warning
+    wait_until(lambda: any(c.name != "step_0000000000.npz" for c in ckpts.glob("step_*.npz")), p)
+    time.sleep(0.5)
+    p.kill()
+    p.wait(timeout=60)
+    assert not (out / "summary.json").exists()          # killed in the middle of the run
+    r = mpsfloe("run", "--resume", str(out), "--quiet")
+    _, err = r.communicate(timeout=600)
+    assert r.returncode == 0, err
+    assert_same_outputs(straight, out)
+
+
+def test_sigint_exits_130_with_a_checkpoint(tmp_path):
+    out = tmp_path / "run"
+    p = mpsfloe("run", "hydrostatic", "--quiet", "--out", str(out), "--set", "particles.spacing_m=0.02")
+    wait_until(lambda: len(list(out.glob("particles_*.vtu"))) >= 2, p)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    _, _, record = newest_checkpoint(out)
+    assert record["time_s"] > 0
+    # a second run into the same directory is refused without --overwrite or --resume
+    q = mpsfloe("run", "hydrostatic", "--quiet", "--out", str(out))
+    _, err = q.communicate(timeout=60)
+    assert q.returncode == 2 and "--overwrite" in err
+
+
+def test_damaged_newest_checkpoint_falls_back_to_the_previous(tmp_path):
+    case, _ = load_case("hydrostatic", ["particles.spacing_m=0.02", "time.end_time_s=0.3",
+                                        "checkpoint.interval_s=0.1", "checkpoint.keep=3"])
+    out = prepare_run_dir(tmp_path / "run", overwrite=False)
+    Simulation(case, out).run()
+    newest = sorted((out / "checkpoints").glob("step_*.npz"))[-1]
+    newest.write_bytes(newest.read_bytes()[:100])          # truncated, as by a crash
+    path, _, record = newest_checkpoint(out)
+    assert path != newest and record["time_s"] == pytest.approx(0.2)
+
+
+# ------------------------------------------------------------------ the watchdog
+
+def run_with_fault(tmp_path, case_name, fault, overrides=(), at_step=12):
+    """Run a case that `fault(sim)` breaks on purpose at a given step; returns the RunError."""
+    case, _ = load_case(case_name, ["particles.spacing_m=0.02", "time.end_time_s=0.5",
+                                    "checkpoint.interval_s=0.05", *overrides])
+    out = prepare_run_dir(tmp_path / "run", overwrite=False)
+    sim = Simulation(case, out)
+    move = sim.move_boundaries
+
+    def faulty(dt):
+        move(dt)
+        if sim.steps == at_step:
+            fault(sim)
+
+    sim.move_boundaries = faulty
+    with pytest.raises(RunError) as info:
+        sim.run()
+    message = str(info.value)
+    assert "step" in message and "t = " in message and "resume with" in message
+    assert len(message.splitlines()) == 1
+    _, arrays, record = newest_checkpoint(out)       # the last good checkpoint loads
+    assert np.isfinite(arrays["particles.pos_m"]).all() and record["steps"] <= at_step
+    failure = list(out.glob("failure_step_*.vtu"))
+    assert len(failure) == 1 and meshio.read(failure[0]).points.shape[0] > 0
+    return message
+
+
+def first_fluid(sim):
+    return int(np.flatnonzero(sim.particles.kind == FLUID)[0])
+
+
+def test_watchdog_non_finite_values(tmp_path):
+    def fault(sim):
+        sim.particles.vel_m_s[first_fluid(sim)] = np.nan
+    msg = run_with_fault(tmp_path, "hydrostatic", fault)
+    assert "non-finite" in msg and "time.courant" in msg
+
+
+def test_watchdog_particle_crossing_a_wall(tmp_path):
+    def fault(sim):
+        sim.particles.pos_m[first_fluid(sim)] = (0.25, -0.05)    # inside the tank's bed
+    msg = run_with_fault(tmp_path, "hydrostatic", fault)
+    assert "crossed a wall" in msg and "ids" in msg
+
+
+def test_watchdog_particle_leaving_the_domain(tmp_path):
+    def fault(sim):
+        sim.particles.pos_m[first_fluid(sim)] = (0.25, 0.9)      # above the domain
+    msg = run_with_fault(tmp_path, "hydrostatic", fault)
+    assert "left the domain" in msg
+
+
+def test_watchdog_body_overlapping_a_wall(tmp_path):
+    def fault(sim):
+        s = sim.particles
+        body = s.kind == BODY
+        s.pos_m[body, 1] -= 0.32
+        sim.bodies.centroid_m[:, 1] -= 0.32                       # the floe into the bed
+    msg = run_with_fault(tmp_path, "floe_at_rest", fault)
+    assert "body 'floe' overlaps a wall" in msg
+
+
+def test_watchdog_speed_limit(tmp_path):
+    def fault(sim):
+        sim.particles.vel_m_s[first_fluid(sim)] = (0.0, 40.0)
+    msg = run_with_fault(tmp_path, "hydrostatic", fault)
+    assert "exceeds watchdog.speed_factor" in msg
+
+
+def test_watchdog_unconverged_solve_and_huge_step_via_cli(tmp_path):
+    for k, (overrides, words) in enumerate([
+            (["--set", "solver.max_iterations=1"], "did not converge"),
+            (["--set", "time.fixed_dt_s=0.05"], "try a smaller time.courant")]):
+        out = tmp_path / f"run{k}"
+        p = mpsfloe("run", "dam_break", "--quiet", "--out", str(out), "--end-time", "1.0",
+                    "--set", "particles.spacing_m=0.02", *overrides)
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 3, err
+        assert words in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+        newest_checkpoint(out)
+
+
+# ------------------------------------------------------------------ full disk
+
+def test_full_disk_stops_cleanly_without_partial_files(tmp_path, monkeypatch):
+    import mpsfloe.output.vtk as vtk
+    real_write = vtk.meshio.write
+    calls = {"n": 0}
+
+    def write_then_fail(path, mesh, **kw):
+        calls["n"] += 1
+        if calls["n"] >= 4:      # the disk fills while the 4th snapshot is written
+            with open(path, "wb") as fh:
+                fh.write(b"<VTKFile half")
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real_write(path, mesh, **kw)
+
+    monkeypatch.setattr(vtk.meshio, "write", write_then_fail)
+    case, _ = load_case("floe_at_rest", ["particles.spacing_m=0.02", "time.end_time_s=1.0"])
+    out = prepare_run_dir(tmp_path / "run", overwrite=False)
+    with pytest.raises(RunError, match="No space left on device") as info:
+        Simulation(case, out).run()
+    assert "half-written" in str(info.value) and "resume with" in str(info.value)
+    files = sorted(p.name for p in out.iterdir())
+    assert not [f for f in files if f.startswith(".")], files          # no temporaries left
+    assert "particles_00003.vtu" not in files
+    for vtu in out.glob("particles_*.vtu"):
+        meshio.read(vtu)                                                 # every final file is whole
+    lines = (out / "bodies.csv").read_text().splitlines()
+    assert all(len(line.split(",")) == 12 for line in lines)
+
+
+def test_unwritable_output_path_exits_3(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "particles_00001.vtu").mkdir()      # the second snapshot cannot take its name
+    p = mpsfloe("run", "hydrostatic", "--quiet", "--out", str(out), "--end-time", "0.3",
+                "--set", "particles.spacing_m=0.02")
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 3, err
+    assert "cannot write the outputs" in err and "Traceback" not in err
