@@ -1,0 +1,181 @@
+"""Floe analysis of a run: rotation, submergence under the structure, modes, displacement.
+
+Definitions (thresholds from the case's [analysis] section; flow towards +x when
+flow_direction = 1):
+
+* rotation angle: the body's angle from horizontal, counterclockwise positive and
+  unwrapped (bodies.csv), taken relative to its angle at t = 0;
+* submerged at: the first time the centroid has passed the structure's upstream face
+  while below its underside (the floe is going under the plate);
+* carried over: the centroid has passed the upstream face while above the plate's top
+  (the floe went over the structure to the shore side);
+* peak angle: the signed rotation of largest magnitude before submergence (over the
+  whole run for a floe that does not submerge); reversal: how far the floe turned back
+  from that peak before submergence;
+* mode: "carried over"; else "not submerged"; else by the peak angle:
+  |peak| >= under_turning_deg: "under-turning" (it turns over at the structure edge),
+  |peak| >= half_turning_deg: "half-turning" (a strong rotation, then under; the seed's
+  floes 2 and 3 went under at 45-60 degrees, so a reversal is reported, not required),
+  smaller: "sliding";
+* net displacement: centroid x at the end minus at t = 0, also over the floe length.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+MODES = ("under-turning", "half-turning", "sliding", "not submerged", "carried over")
+MODE_COLUMNS = ("body", "name", "mode", "submerged_at_s", "order", "peak_angle_deg", "reversal_deg",
+                "net_dx_m", "net_dx_over_length", "carried_over")
+
+
+@dataclass(frozen=True)
+class Structure:
+    """The plate: its upstream face (x) and underside / top (y), flow towards +x or -x."""
+    name: str
+    x_min_m: float
+    x_max_m: float
+    underside_m: float
+    top_m: float
+    direction: int
+
+    @property
+    def face_m(self) -> float:
+        return self.x_min_m if self.direction > 0 else self.x_max_m
+
+    def past_face(self, x_m):
+        return self.direction * (np.asarray(x_m) - self.face_m) >= 0.0
+
+
+@dataclass
+class FloeResult:
+    body: int
+    name: str
+    mode: str
+    submerged_at_s: float      # NaN when it did not submerge
+    order: int                 # 1 for the first floe to submerge, 0 when it did not
+    peak_angle_deg: float
+    reversal_deg: float
+    net_dx_m: float
+    net_dx_over_length: float
+    carried_over: bool
+
+
+def structure_of(case: dict) -> Structure | None:
+    """The structure named in [analysis] (a rectangle solid) of a case dict (case.json)."""
+    cfg = case.get("analysis") or {}
+    name = cfg.get("structure", "structure")
+    for s in case.get("solids", []):
+        if s.get("name") == name and s.get("type") == "rectangle":
+            return Structure(name, s["x_min_m"], s["x_max_m"], s["y_min_m"], s["y_max_m"],
+                             int(cfg.get("flow_direction", 1)))
+    return None
+
+
+def submergence_time(t_s, x_m, y_m, st: Structure) -> float:
+    """First time the centroid is past the upstream face and below the underside (NaN if never)."""
+    under = st.past_face(x_m) & (np.asarray(y_m) < st.underside_m)
+    return float(np.asarray(t_s)[np.argmax(under)]) if under.any() else math.nan
+
+
+def was_carried_over(x_m, y_m, st: Structure) -> bool:
+    """True if the centroid passed the upstream face above the plate's top."""
+    return bool((st.past_face(x_m) & (np.asarray(y_m) > st.top_m)).any())
+
+
+def peak_and_reversal(t_s, angle_deg, until_s: float) -> tuple[float, float]:
+    """Signed rotation of largest magnitude up to until_s, and the turn back after it."""
+    a = np.asarray(angle_deg) - angle_deg[0]
+    sel = np.asarray(t_s) <= until_s
+    a = a[sel] if sel.any() else a[:1]
+    k = int(np.argmax(np.abs(a)))
+    peak = float(a[k])
+    after = a[k:] * math.copysign(1.0, peak) if peak != 0 else np.zeros(1)
+    return peak, float(abs(peak) - after.min())
+
+
+def classify(peak_deg: float, submerged: bool, carried: bool, under_deg: float, half_deg: float) -> str:
+    """The mode of a floe (module docstring)."""
+    if carried:
+        return "carried over"
+    if not submerged:
+        return "not submerged"
+    if abs(peak_deg) >= under_deg:
+        return "under-turning"
+    if abs(peak_deg) >= half_deg:
+        return "half-turning"
+    return "sliding"
+
+
+def read_bodies(path: Path) -> dict[int, dict[str, np.ndarray]]:
+    """bodies.csv as {body number: {column: array}}."""
+    import csv
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    out: dict[int, dict] = {}
+    for r in rows:
+        out.setdefault(int(r["body"]), []).append(r)
+    series = {}
+    for k, rs in out.items():
+        series[k] = {c: (np.array([float(r[c]) for r in rs]) if c != "name" else rs[0][c])
+                     for c in rs[0]}
+    return series
+
+
+def body_lengths(case: dict) -> list[float]:
+    """Length of each body (the rectangle's length, or the polygon's x extent), copies expanded."""
+    lengths = []
+    for b in case.get("bodies", []):
+        if b.get("shape", "rectangle") == "rectangle":
+            length = b["length_m"]
+        else:
+            xs = [v[0] for v in b["vertices_m"]]
+            length = max(xs) - min(xs)
+        lengths += [length] * b.get("count", 1)
+    return lengths
+
+
+def analyse(run_dir: Path) -> tuple[list[FloeResult], Structure | None]:
+    """The floe analysis of a run directory (case.json, bodies.csv)."""
+    run_dir = Path(run_dir)
+    case = json.loads((run_dir / "case.json").read_text())
+    bodies_csv = run_dir / "bodies.csv"
+    if not bodies_csv.exists():
+        return [], structure_of(case)
+    series = read_bodies(bodies_csv)
+    st = structure_of(case)
+    cfg = case.get("analysis") or {}
+    under, half = cfg.get("under_turning_deg", 150.0), cfg.get("half_turning_deg", 30.0)
+    lengths = body_lengths(case)
+    results = []
+    for k, s in sorted(series.items()):
+        t, x, y, a = s["time_s"], s["x_m"], s["y_m"], s["angle_deg"]
+        t_sub = submergence_time(t, x, y, st) if st else math.nan
+        carried = was_carried_over(x, y, st) if st else False
+        peak, reversal = peak_and_reversal(t, a, t_sub if math.isfinite(t_sub) else math.inf)
+        dx = float(x[-1] - x[0])
+        results.append(FloeResult(k, s["name"], classify(peak, math.isfinite(t_sub), carried, under, half),
+                                  t_sub, 0, peak, reversal, dx, dx / lengths[k - 1], carried))
+    submerged = sorted((r for r in results if math.isfinite(r.submerged_at_s) and not r.carried_over),
+                       key=lambda r: r.submerged_at_s)
+    for i, r in enumerate(submerged):
+        r.order = i + 1
+    return results, st
+
+
+def write_modes_csv(results: list[FloeResult], path: Path) -> None:
+    """modes.csv: one row per floe (MODE_COLUMNS)."""
+    from mpsfloe.output.files import atomic_write_text
+
+    def cell(v):
+        if isinstance(v, float):
+            return "" if math.isnan(v) else f"{v:.6g}"
+        return str(v).lower() if isinstance(v, bool) else str(v)
+
+    lines = [",".join(MODE_COLUMNS)]
+    lines += [",".join(cell(asdict(r)[c]) for c in MODE_COLUMNS) for r in results]
+    atomic_write_text(path, "\n".join(lines) + "\n")

@@ -1,0 +1,288 @@
+"""The run report: pictures, an animation, modes.csv and report.html in the run directory.
+
+`mpsfloe report RUN_DIR` (also run at the end of every `mpsfloe run`) writes:
+
+* angles.png: each floe's rotation angle against time (the paper's Figs. 4, 7, 8);
+* trajectories.png: floe centroid paths with the solids' outlines (Fig. 9);
+* frame_TTTTT.png: particle snapshots at [report] frame_times_s, coloured by kind, each
+  floe in its own colour with its number (Figs. 3, 5, 6);
+* animation.mp4 (ffmpeg from imageio-ffmpeg; animation.gif if that is missing);
+* modes.csv (mpsfloe.analysis) and report.html, which gathers all of it.
+"""
+from __future__ import annotations
+
+import html
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from mpsfloe.analysis import FloeResult, Structure, analyse, read_bodies, write_modes_csv
+from mpsfloe.output.files import atomic_write_text
+
+KIND_COLOURS = {0: "#9ecae1", 1: "#636363", 2: "#bdbdbd", 3: "#31a354", 4: "#e6550d"}
+FLOE_COLOURS = ["#d62728", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf",
+                "#bcbd22", "#1f77b4", "#7f7f7f"]
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def solid_outlines(case: dict) -> list[tuple[str, np.ndarray]]:
+    """(name, polygon) of every solid of a case dict, for drawing."""
+    out = []
+    for s in case.get("solids", []):
+        if s["type"] == "polygon":
+            out.append((s.get("name", ""), np.asarray(s["vertices_m"], float)))
+        else:
+            x0, x1, y0, y1 = s["x_min_m"], s["x_max_m"], s["y_min_m"], s["y_max_m"]
+            if s["type"] == "tank":   # the inner outline: left wall, bed, right wall
+                out.append((s.get("name", ""), np.array([[x0, y1], [x0, y0], [x1, y0], [x1, y1]])))
+            else:
+                out.append((s.get("name", ""), np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]])))
+    return out
+
+
+def plot_angles(series: dict, path: Path, title: str) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for k, s in sorted(series.items()):
+        ax.plot(s["time_s"], s["angle_deg"] - s["angle_deg"][0], color=FLOE_COLOURS[(k - 1) % 10],
+                label=f"{k}")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("rotation angle (deg, counterclockwise +)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(title="floe", ncol=2, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_trajectories(series: dict, case: dict, path: Path, title: str) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(10, 3.6))
+    for name, poly in solid_outlines(case):
+        ax.plot(poly[:, 0], poly[:, 1], color="0.3", lw=1.2)
+    for k, s in sorted(series.items()):
+        c = FLOE_COLOURS[(k - 1) % 10]
+        ax.plot(s["x_m"], s["y_m"], color=c, lw=1, label=f"{k}")
+        ax.plot(s["x_m"][0], s["y_m"][0], "o", color=c, ms=4)
+        ax.plot(s["x_m"][-1], s["y_m"][-1], "s", color=c, ms=4)
+    xs = np.concatenate([s["x_m"] for s in series.values()])
+    ys = np.concatenate([s["y_m"] for s in series.values()])
+    pad = 0.15
+    ax.set_xlim(xs.min() - pad, xs.max() + pad)
+    ax.set_ylim(max(ys.min() - pad, case["domain"]["y_min_m"]), ys.max() + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title + " (o start, ■ end)")
+    ax.legend(title="floe", ncol=6, fontsize=7, loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def snapshots(run_dir: Path) -> list[tuple[float, Path]]:
+    """(time, file) of the run's VTU snapshots, from particles.pvd."""
+    import re
+    pvd = run_dir / "particles.pvd"
+    if not pvd.exists():
+        return []
+    return [(float(t), run_dir / f) for t, f in
+            re.findall(r'timestep="([^"]+)"[^>]*file="([^"]+)"', pvd.read_text())]
+
+
+def draw_frame(ax, vtu: Path, time_s: float, series: dict, view, title: str) -> None:
+    """Particles of one snapshot coloured by kind, floes by number, with labels."""
+    import meshio
+    m = meshio.read(vtu)
+    pts, kind, body = m.points[:, :2], m.point_data["kind"], m.point_data["body"]
+    colour = np.array([KIND_COLOURS.get(int(k), "#000000") for k in range(6)], dtype=object)
+    c = colour[np.clip(kind, 0, 5)].astype(object)
+    floe = body >= 0
+    c[floe] = [FLOE_COLOURS[int(b) % 10] for b in body[floe]]
+    (x0, x1), (y0, y1) = view
+    inside = (pts[:, 0] >= x0) & (pts[:, 0] <= x1) & (pts[:, 1] >= y0) & (pts[:, 1] <= y1)
+    size = max(0.5, 2.0e4 / max(inside.sum(), 1) * 0.3)
+    ax.scatter(pts[inside, 0], pts[inside, 1], s=size, c=list(c[inside]), marker="s", linewidths=0)
+    for k, s in series.items():
+        i = int(np.argmin(np.abs(s["time_s"] - time_s)))
+        if x0 <= s["x_m"][i] <= x1:
+            ax.text(s["x_m"][i], s["y_m"][i], str(k), ha="center", va="center", fontsize=7,
+                    color="white", weight="bold")
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    ax.set_title(f"{title}   t = {time_s:.2f} s", fontsize=9)
+    ax.tick_params(labelsize=7)
+
+
+def frame_view(case: dict) -> tuple[tuple[float, float], tuple[float, float]]:
+    d = case["domain"]
+    return (d["x_min_m"], d["x_max_m"]), (d["y_min_m"], d["y_max_m"])
+
+
+def write_frames(run_dir: Path, case: dict, series: dict, times: list[float]) -> list[Path]:
+    """frame_TTTTT.png at the snapshots nearest `times` (T in ms)."""
+    plt = _plt()
+    snaps = snapshots(run_dir)
+    if not snaps:
+        return []
+    view = frame_view(case)
+    width = view[0][1] - view[0][0]
+    height = view[1][1] - view[1][0]
+    out = []
+    for t in times:
+        ts, f = min(snaps, key=lambda s: abs(s[0] - t))
+        fig, ax = plt.subplots(figsize=(11, max(1.8, 11 * height / width + 0.8)))
+        draw_frame(ax, f, ts, series, view, case["case"]["name"])
+        fig.tight_layout()
+        path = run_dir / f"frame_{int(round(ts * 1000)):06d}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        out.append(path)
+    return sorted(set(out))
+
+
+def write_animation(run_dir: Path, case: dict, series: dict, max_frames: int) -> Path | None:
+    """animation.mp4 of the snapshots (animation.gif without ffmpeg); None without snapshots."""
+    import imageio.v2 as imageio
+    plt = _plt()
+    snaps = snapshots(run_dir)
+    if len(snaps) < 2:
+        return None
+    step = max(1, math.ceil(len(snaps) / max_frames))
+    snaps = snaps[::step]
+    view = frame_view(case)
+    width = view[0][1] - view[0][0]
+    height = view[1][1] - view[1][0]
+    fig, ax = plt.subplots(figsize=(10, max(1.8, 10 * height / width + 0.8)), dpi=100)
+    images = []
+    for t, f in snaps:
+        ax.clear()
+        draw_frame(ax, f, t, series, view, case["case"]["name"])
+        fig.tight_layout()
+        fig.canvas.draw()
+        img = np.asarray(fig.canvas.buffer_rgba())[:, :, :3]
+        images.append(img[: img.shape[0] // 2 * 2, : img.shape[1] // 2 * 2])
+    plt.close(fig)
+    fps = max(2, min(25, round(len(snaps) / max(snaps[-1][0] - snaps[0][0], 1e-9) / 2)))
+    try:
+        import imageio_ffmpeg  # noqa: F401  (ships the ffmpeg binary)
+        path = run_dir / "animation.mp4"
+        tmp = run_dir / ".animation.tmp.mp4"
+        imageio.mimwrite(tmp, images, fps=fps, codec="libx264", quality=7, macro_block_size=2)
+    except (ImportError, RuntimeError, OSError):
+        path = run_dir / "animation.gif"
+        tmp = run_dir / ".animation.tmp.gif"
+        imageio.mimwrite(tmp, images, duration=1.0 / fps, loop=0)
+    tmp.replace(path)
+    return path
+
+
+def _fmt(v, unit="", digits=3):
+    if isinstance(v, float):
+        return "–" if math.isnan(v) else f"{v:.{digits}g}{unit}"
+    return html.escape(str(v))
+
+
+def write_html(run_dir: Path, case: dict, summary: dict, results: list[FloeResult],
+               st: Structure | None, images: dict[str, list[Path]], animation: Path | None) -> Path:
+    report = case.get("report") or {}
+    paper_modes = report.get("paper_modes") or []
+    rows = []
+    for r in results:
+        paper = paper_modes[r.body - 1] if r.body - 1 < len(paper_modes) else "–"
+        rows.append(f"<tr><td>{r.body}</td><td><b>{r.mode}</b></td><td>{html.escape(paper)}</td>"
+                    f"<td>{_fmt(r.submerged_at_s, ' s')}</td><td>{r.order or '–'}</td>"
+                    f"<td>{r.peak_angle_deg:.0f}°</td><td>{r.reversal_deg:.0f}°</td>"
+                    f"<td>{r.net_dx_m:+.3f} m ({r.net_dx_over_length:+.2f} L)</td>"
+                    f"<td>{'yes' if r.carried_over else 'no'}</td></tr>")
+    counts = summary.get("particles", {})
+    params = [("case", case["case"]["name"]), ("description", case["case"].get("description", "")),
+              ("particle spacing", f"{case['particles']['spacing_m']:g} m"),
+              ("end time", f"{case['time']['end_time_s']:g} s"),
+              ("particles at start", ", ".join(f"{k} {v}" for k, v in counts.get("initial_by_kind", {}).items())),
+              ("particles at end", ", ".join(f"{k} {v}" for k, v in counts.get("by_kind", {}).items())),
+              ("removed", json.dumps(counts.get("removed", {}))),
+              ("steps", summary.get("steps", "–")),
+              ("simulated time", f"{summary.get('simulated_time_s', math.nan):.3f} s"),
+              ("wall time", f"{summary.get('wall_time_s', math.nan):.0f} s"),
+              ("ms per step", f"{summary.get('ms_per_step', math.nan):.1f}"),
+              ("particle-steps per second", f"{summary.get('particle_steps_per_s', math.nan):.3g}")]
+    if case.get("wavemaker"):
+        params.append(("wavemaker", (summary.get("paddle") or {}).get("motion", "")))
+    if case.get("inflow"):
+        params.append(("inflow", f"{case['inflow'].get('velocity_m_s') or 'profile'} m/s over "
+                                 f"{case['inflow']['depth_m']:g} m"))
+    if st is not None:
+        params.append(("structure", f"'{st.name}': x {st.x_min_m:g}-{st.x_max_m:g} m, underside "
+                                    f"{st.underside_m:g} m, top {st.top_m:g} m"))
+    analysis = case.get("analysis") or {}
+    param_rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{_fmt(v)}</td></tr>" for k, v in params)
+
+    def imgs(key):
+        return "".join(f'<img src="{p.name}" style="max-width:100%">' for p in images.get(key, []))
+
+    video = ""
+    if animation is not None:
+        video = (f'<video src="{animation.name}" controls loop style="max-width:100%"></video>'
+                 if animation.suffix == ".mp4" else f'<img src="{animation.name}" style="max-width:100%">')
+    text = f"""<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>mpsfloe report: {html.escape(case['case']['name'])}</title>
+<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto}} table{{border-collapse:collapse}}
+td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left}}</style></head><body>
+<h1>{html.escape(case['case']['name'])}</h1>
+<h2>Case and run</h2><table>{param_rows}</table>
+<h2>Floe modes</h2>
+<table><tr><th>floe</th><th>this run</th><th>paper</th><th>submerged at</th><th>order</th>
+<th>peak angle</th><th>turned back</th><th>net displacement</th><th>carried over</th></tr>{''.join(rows)}</table>
+<p>Paper: {html.escape(report.get('paper_result', ''))}</p>
+<p>Criteria (docs/results.md): submerged = the centroid passes the structure's upstream face
+below its underside; under-turning: peak rotation before that of at least
+{analysis.get('under_turning_deg', 150):g}°; half-turning: at least {analysis.get('half_turning_deg', 30):g}°;
+sliding: less; carried over: past the face above the plate's top. Data: <a href="modes.csv">modes.csv</a>,
+<a href="bodies.csv">bodies.csv</a>.</p>
+<h2>Rotation angles</h2>{imgs('angles')}
+<h2>Trajectories</h2>{imgs('trajectories')}
+<h2>Snapshots</h2>{imgs('frames')}
+<h2>Animation</h2>{video}
+</body></html>
+"""
+    path = run_dir / "report.html"
+    atomic_write_text(path, text)
+    return path
+
+
+def make_report(run_dir: Path, animation: bool = True) -> dict:
+    """Analyse a run and write every report artifact; returns what was written."""
+    run_dir = Path(run_dir)
+    case = json.loads((run_dir / "case.json").read_text())
+    summary_path = run_dir / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    results, st = analyse(run_dir)
+    write_modes_csv(results, run_dir / "modes.csv")
+    images: dict[str, list[Path]] = {}
+    series = read_bodies(run_dir / "bodies.csv") if (run_dir / "bodies.csv").exists() else {}
+    name = case["case"]["name"]
+    if series:
+        plot_angles(series, run_dir / "angles.png", f"{name}: floe rotation")
+        plot_trajectories(series, case, run_dir / "trajectories.png", f"{name}: floe trajectories")
+        images["angles"] = [run_dir / "angles.png"]
+        images["trajectories"] = [run_dir / "trajectories.png"]
+    report_cfg = case.get("report") or {}
+    times = report_cfg.get("frame_times_s") or list(np.linspace(0, summary.get("simulated_time_s", 0), 5))
+    images["frames"] = write_frames(run_dir, case, series, times)
+    movie = write_animation(run_dir, case, series, report_cfg.get("animation_max_frames", 150)) if animation else None
+    page = write_html(run_dir, case, summary, results, st, images, movie)
+    return {"modes": [r.__dict__ for r in results], "report": str(page),
+            "animation": str(movie) if movie else None,
+            "frames": [str(p) for p in images["frames"]]}
