@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
-CASE   ?= dam_break
+CASE   ?= channel_current
 OUT    ?= runs/$(CASE)
 
 .PHONY: run test bench install clean

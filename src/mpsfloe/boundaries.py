@@ -16,23 +16,15 @@
 from __future__ import annotations
 
 import csv
-import math
 from pathlib import Path
 
 import numpy as np
 
 from mpsfloe.config import Case, InflowCfg, WavemakerCfg
-from mpsfloe.geometry import region_mask
+from mpsfloe.geometry import lattice_levels, region_mask
 from mpsfloe.state import (DUMMY, FLUID, INFLOW_WALL, MOVER_INFLOW, MOVER_NONE, MOVER_PADDLE,
                            PADDLE, Particles)
 from mpsfloe.waves import PaddleMotion, cnoidal_paddle, regular_paddle, solitary_paddle
-
-
-def lattice_levels(lo_m: float, hi_m: float, d: float) -> np.ndarray:
-    """Lattice row centres (j + 1/2) d strictly between lo_m and hi_m."""
-    j0, j1 = math.floor(lo_m / d - 0.5) + 1, math.ceil(hi_m / d - 0.5) - 1
-    y = (np.arange(j0, j1 + 1) + 0.5) * d
-    return y[(y > lo_m + 1e-9 * d) & (y < hi_m - 1e-9 * d)]
 
 
 def read_timeseries(path: str) -> PaddleMotion:

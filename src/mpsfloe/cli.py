@@ -1,4 +1,4 @@
-"""The command line: mpsfloe run | cases | check | validate.
+"""The command line: mpsfloe run | report | cases | check | validate.
 
 Exit status: 0 success, 2 bad input (case file or arguments), 3 the run failed,
 130 / 143 stopped by SIGINT (Ctrl-C) / SIGTERM after writing a checkpoint.
@@ -34,6 +34,10 @@ def _parser() -> argparse.ArgumentParser:
                      help="override any case key, e.g. --set particles.spacing_m=0.02")
     run.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
     run.add_argument("--quiet", action="store_true", help="no progress display")
+    run.add_argument("--no-report", action="store_true", help="skip the report at the end of the run")
+    rep = sub.add_parser("report", help="analyse a run: modes.csv, pictures, animation, report.html")
+    rep.add_argument("run_dir", type=Path)
+    rep.add_argument("--no-animation", action="store_true", help="skip the animation (faster)")
     sub.add_parser("cases", help="list the built-in cases")
     check = sub.add_parser("check", help="validate a case and report its particle counts, without running")
     check.add_argument("case")
@@ -130,7 +134,26 @@ def cmd_run(args) -> int:
         return EXIT_RUN_FAILED
     print(f"done: {summary['steps']} steps in {summary['wall_time_s']:.1f} s "
           f"({summary['ms_per_step']:.1f} ms/step, {summary['particle_steps_per_s']:.3g} particle-steps/s); "
-          f"outputs in {out}")
+          f"outputs in {out}", flush=True)
+    if not args.no_report:
+        return _report(out, animation=True)
+    return 0
+
+
+def _report(run_dir: Path, animation: bool) -> int:
+    from mpsfloe.report import make_report
+    if not (run_dir / "case.json").exists():
+        raise CaseError(f"'{run_dir}' is not a run directory (no case.json)")
+    try:
+        result = make_report(run_dir, animation=animation)
+    except OSError as exc:
+        print(f"mpsfloe: error: the report cannot be written in '{run_dir}': {exc}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    for m in result["modes"]:
+        sub = f"submerged at {m['submerged_at_s']:.2f} s (#{m['order']})" if m["order"] else "not submerged"
+        print(f"  floe {m['body']}: {m['mode']:13s} peak {m['peak_angle_deg']:+6.0f} deg, {sub}, "
+              f"net dx {m['net_dx_m']:+.3f} m")
+    print(f"report: {result['report']}")
     return 0
 
 
@@ -167,6 +190,8 @@ def main(argv=None) -> int:
             return cmd_check(args)
         if args.command == "validate":
             return cmd_validate(args)
+        if args.command == "report":
+            return _report(args.run_dir, animation=not args.no_animation)
         return cmd_run(args)
     except CaseError as exc:
         print(f"mpsfloe: error: {exc}", file=sys.stderr)

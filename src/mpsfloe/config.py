@@ -117,6 +117,38 @@ class WatchdogCfg(Strict):
     expected_speed_m_s: Positive | None = None
 
 
+MODE_NAMES = ("under-turning", "half-turning", "sliding", "not submerged", "carried over")
+
+
+class AnalysisCfg(Strict):
+    """Floe analysis (mpsfloe.analysis): the structure is the rectangle solid named
+    `structure`; flow_direction is +1 when the flow or the waves go towards +x. A floe
+    whose peak rotation before submergence is at least under_turning_deg is
+    under-turning, at least half_turning_deg half-turning, else sliding."""
+    structure: StrictStr = "structure"
+    flow_direction: Literal[1, -1] = 1
+    under_turning_deg: Annotated[float, Field(strict=True, gt=0, le=360, allow_inf_nan=False)] = 150.0
+    half_turning_deg: Annotated[float, Field(strict=True, gt=0, le=360, allow_inf_nan=False)] = 30.0
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if self.half_turning_deg >= self.under_turning_deg:
+            raise ValueError("half_turning_deg must be smaller than under_turning_deg")
+        return self
+
+
+class ReportCfg(Strict):
+    """The run report (mpsfloe.report): snapshot frames at frame_times_s of the window
+    view_x_m x view_y_m (default: the domain), an animation of at most
+    animation_max_frames frames, and the paper's result beside this run's."""
+    frame_times_s: list[Annotated[float, Field(strict=True, ge=0, allow_inf_nan=False)]] = []
+    view_x_m: Point | None = None
+    view_y_m: Point | None = None
+    animation_max_frames: Annotated[int, Field(strict=True, ge=2, le=2000)] = 150
+    paper_modes: list[Literal[MODE_NAMES]] = []
+    paper_result: StrictStr = ""
+
+
 class Rectangle(Strict):
     type: Literal["rectangle"]
     name: StrictStr = ""
@@ -239,7 +271,8 @@ class InflowCfg(Strict):
     """A soluble moving wall (Gotoh et al. 2001): a block of `rows` wall rows behind the
     section x_m, spanning y_min_m to y_min_m + depth_m, advancing at velocity_m_s (uniform)
     or at the speeds of `profile` ([[y_m, u_m_s], ...], interpolated in y). Its particles
-    turn into fluid as they cross x_m; new rows are added behind it."""
+    turn into fluid as they cross x_m; new rows are added behind it. closed_above puts a
+    fixed wall over the block, up to the domain's top, so water cannot flow back over it."""
     x_m: Finite
     y_min_m: Finite
     depth_m: Positive
@@ -247,6 +280,7 @@ class InflowCfg(Strict):
     profile: Annotated[list[tuple[Finite, Annotated[float, Field(strict=True, gt=0, allow_inf_nan=False)]]],
                        Field(min_length=2)] | None = None
     rows: Annotated[int, Field(strict=True, ge=2, le=20)] | None = None
+    closed_above: StrictBool = True
 
     @model_validator(mode="after")
     def _one_velocity(self):
@@ -299,6 +333,8 @@ class Case(Strict):
     gauges: list[GaugeCfg] = []
     checkpoint: CheckpointCfg = CheckpointCfg()
     watchdog: WatchdogCfg = WatchdogCfg()
+    analysis: AnalysisCfg = AnalysisCfg()
+    report: ReportCfg = ReportCfg()
 
     @model_validator(mode="after")
     def _inside(self):

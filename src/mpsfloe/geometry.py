@@ -10,6 +10,7 @@ fluid that would overlap a solid is removed.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -111,6 +112,28 @@ def classify_solid(solid: np.ndarray, open_: np.ndarray, wall_rows: int, dummy_r
     return wall, dummy
 
 
+def lattice_levels(lo_m: float, hi_m: float, d: float) -> np.ndarray:
+    """Lattice row centres (j + 1/2) d strictly between lo_m and hi_m."""
+    j0, j1 = math.floor(lo_m / d - 0.5) + 1, math.ceil(hi_m / d - 0.5) - 1
+    y = (np.arange(j0, j1 + 1) + 0.5) * d
+    return y[(y > lo_m + 1e-9 * d) & (y < hi_m - 1e-9 * d)]
+
+
+def solids_of(case: Case) -> list:
+    """The case's solids, plus the fixed wall over a closed inflow block: from the block's
+    top (its highest lattice layer + d/2) to the domain's top, so no water passes over it."""
+    solids = list(case.solids)
+    inf = case.inflow
+    if inf is not None and inf.closed_above:
+        d = case.particles.spacing_m
+        levels = lattice_levels(inf.y_min_m, inf.y_min_m + inf.depth_m, d)
+        top = float(levels.max()) + 0.5 * d
+        if top < case.domain.y_max_m:
+            solids.append(Rectangle(type="rectangle", name="inflow_cover", x_min_m=case.domain.x_min_m,
+                                    x_max_m=inf.x_m, y_min_m=top, y_max_m=case.domain.y_max_m))
+    return solids
+
+
 def build_geometry(case: Case) -> Geometry:
     """Particles of the fluid regions and solids of a case (bodies are added by bodies.py)."""
     d = case.particles.spacing_m
@@ -122,7 +145,7 @@ def build_geometry(case: Case) -> Geometry:
     geo_warnings = []
     solid = np.zeros(len(pts), bool)
     outlines = []
-    for k, s in enumerate(case.solids):
+    for k, s in enumerate(solids_of(case)):
         mask = region_mask(s, pts, case.wall_margin_m)
         overlap = int((mask & solid).sum())
         if overlap:

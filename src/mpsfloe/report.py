@@ -111,23 +111,31 @@ def draw_frame(ax, vtu: Path, time_s: float, series: dict, view, title: str) -> 
     c[floe] = [FLOE_COLOURS[int(b) % 10] for b in body[floe]]
     (x0, x1), (y0, y1) = view
     inside = (pts[:, 0] >= x0) & (pts[:, 0] <= x1) & (pts[:, 1] >= y0) & (pts[:, 1] <= y1)
-    size = max(0.5, 2.0e4 / max(inside.sum(), 1) * 0.3)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    # a marker one particle spacing wide, in points
+    fig = ax.figure
+    fig.canvas.draw()
+    width_pt = ax.get_window_extent().width * 72.0 / fig.dpi
+    spacing = float(np.median(np.abs(np.diff(np.unique(np.round(pts[kind == 1, 0], 9)))))) if (kind == 1).sum() > 1 else 0.01
+    size = (0.9 * spacing * width_pt / (x1 - x0)) ** 2
     ax.scatter(pts[inside, 0], pts[inside, 1], s=size, c=list(c[inside]), marker="s", linewidths=0)
     for k, s in series.items():
         i = int(np.argmin(np.abs(s["time_s"] - time_s)))
         if x0 <= s["x_m"][i] <= x1:
-            ax.text(s["x_m"][i], s["y_m"][i], str(k), ha="center", va="center", fontsize=7,
-                    color="white", weight="bold")
-    ax.set_xlim(x0, x1)
-    ax.set_ylim(y0, y1)
-    ax.set_aspect("equal")
+            ax.text(s["x_m"][i], s["y_m"][i] + 0.04, str(k), ha="center", va="bottom", fontsize=8,
+                    color=FLOE_COLOURS[(k - 1) % 10], weight="bold")
     ax.set_title(f"{title}   t = {time_s:.2f} s", fontsize=9)
     ax.tick_params(labelsize=7)
 
 
 def frame_view(case: dict) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The frames' window: [report] view_x_m, view_y_m, or the whole domain."""
     d = case["domain"]
-    return (d["x_min_m"], d["x_max_m"]), (d["y_min_m"], d["y_max_m"])
+    rep = case.get("report") or {}
+    return (tuple(rep.get("view_x_m") or (d["x_min_m"], d["x_max_m"])),
+            tuple(rep.get("view_y_m") or (d["y_min_m"], d["y_max_m"])))
 
 
 def write_frames(run_dir: Path, case: dict, series: dict, times: list[float]) -> list[Path]:
