@@ -177,3 +177,74 @@ def test_polygon_body_particles_fill_its_outline():
     assert cKDTree(b).query(b, k=2)[0][:, 1].min() > 0.999 * case.particles.spacing_m
     fluid = s.pos_m[s.kind == FLUID]
     assert cKDTree(b).query(fluid)[0].min() >= 0.75 * case.particles.spacing_m - 1e-12
+
+
+def _min_gaps(sim):
+    """Smallest distance (in d) between particles of different bodies, and body-wall."""
+    from mpsfloe.kernels.contact import nearest_obstacle
+    s = sim.particles
+    near, dist = nearest_obstacle(s.pos_m, s.kind, s.body, sim.nlist.ptr, sim.nlist.idx,
+                                  3.0 * sim.model.spacing_m)
+    hit = near >= 0
+    other_body = hit & (s.kind[np.maximum(near, 0)] == BODY)
+    d = sim.model.spacing_m
+    bb = dist[other_body].min() / d if other_body.any() else np.inf
+    bw = dist[hit & ~other_body].min() / d if (hit & ~other_body).any() else np.inf
+    return bb, bw
+
+
+def test_floes_in_a_surge_do_not_pass_through_each_other_or_the_wall():
+    """Three floes carried by the dam-break surge into the far wall and into each other:
+    particles of different bodies, and of a body and a wall, stay at least 0.9 d apart
+    (they touch at 1 d)."""
+    case, _ = load_case("dam_break", [
+        "particles.spacing_m=0.01", "time.end_time_s=0.7", "domain.on_exit=\"remove\"",
+        'bodies=[{name="floe", length_m=0.10, thickness_m=0.04, center_m=[0.62, 0.035],'
+        ' specific_gravity=0.91, count=3, pitch_m=[0.12, 0.0]}]'])
+    sim = Simulation(case)
+    closest_bb, closest_bw = np.inf, np.inf
+    while sim.time_s < 0.7 - 1e-12:
+        sim.step()
+        bb, bw = _min_gaps(sim)
+        closest_bb, closest_bw = min(closest_bb, bb), min(closest_bw, bw)
+    assert closest_bb < 1.2 and closest_bw < 1.2     # they did touch each other and the wall
+    assert closest_bb > 0.9 and closest_bw > 0.9
+
+
+def _dry_case(bodies: str):
+    """A closed box without gravity and with a puddle in one corner, for contact tests."""
+    return load_case("floe_at_rest", [
+        "fluid.gravity_m_s2=0.0", "fluid_regions.0.x_max_m=0.03", "fluid_regions.0.y_max_m=0.03",
+        "time.end_time_s=0.5", "mps.collision=\"off\"", bodies])[0]
+
+
+def test_two_floes_collide_as_rigid_bodies():
+    case = _dry_case('bodies=[{name="a", length_m=0.10, thickness_m=0.04, center_m=[0.2, 0.3],'
+                     ' specific_gravity=0.91, velocity_m_s=[0.5, 0.0]},'
+                     ' {name="b", length_m=0.10, thickness_m=0.04, center_m=[0.4, 0.3],'
+                     ' specific_gravity=0.91, velocity_m_s=[-0.5, 0.0]}]')
+    sim = Simulation(case)
+    closest = np.inf
+    while sim.time_s < 0.3 - 1e-12:
+        sim.step()
+        closest = min(closest, _min_gaps(sim)[0])
+    v = sim.bodies.velocity_m_s
+    assert abs(v[:, 0].sum()) < 1e-9 and abs(v[:, 1]).max() < 1e-9     # momentum conserved
+    e = case.body_model.contact_restitution
+    # they part at e times the approach speed; the pressure of the touching particles (the
+    # bodies are in the PPE) pushes a little more while they touch
+    assert e * 1.0 * 0.95 < v[1, 0] - v[0, 0] < e * 1.0 * 1.25
+    assert closest > 0.9
+
+
+def test_floe_bounces_off_a_wall():
+    case = _dry_case('bodies=[{name="a", length_m=0.10, thickness_m=0.04, center_m=[0.15, 0.3],'
+                     ' specific_gravity=0.91, velocity_m_s=[-0.5, 0.0]}]')
+    sim = Simulation(case)
+    closest = np.inf
+    while sim.time_s < 0.4 - 1e-12:
+        sim.step()
+        closest = min(closest, _min_gaps(sim)[1])
+    e = case.body_model.contact_restitution
+    assert 0.5 * e * 0.95 < sim.bodies.velocity_m_s[0, 0] < 0.5 * e * 1.25
+    assert closest > 0.9 and sim.bodies.centroid_m[0, 0] > 0.05

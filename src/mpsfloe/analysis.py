@@ -179,3 +179,30 @@ def write_modes_csv(results: list[FloeResult], path: Path) -> None:
     lines = [",".join(MODE_COLUMNS)]
     lines += [",".join(cell(asdict(r)[c]) for c in MODE_COLUMNS) for r in results]
     atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def closest_approach(snapshot_files, spacing_m: float) -> dict:
+    """Smallest distance, in spacings, between particles of different bodies and between
+    a body particle and a wall particle, over the given VTU snapshots (contact check)."""
+    import meshio
+    from scipy.spatial import cKDTree
+    body_body, body_wall = math.inf, math.inf
+    for f in snapshot_files:
+        m = meshio.read(f)
+        pts, kind, body = m.points[:, :2], m.point_data["kind"], m.point_data["body"]
+        b = body >= 0
+        if b.sum() < 2:
+            continue
+        tree = cKDTree(pts[b])
+        pairs = tree.query_pairs(2.0 * spacing_m, output_type="ndarray")
+        ids = body[b]
+        cross = pairs[ids[pairs[:, 0]] != ids[pairs[:, 1]]] if len(pairs) else pairs
+        if len(cross):
+            dist = np.linalg.norm(pts[b][cross[:, 0]] - pts[b][cross[:, 1]], axis=1)
+            body_body = min(body_body, float(dist.min()) / spacing_m)
+        walls = (kind == 1) | (kind == 4)
+        if walls.any():
+            dist, _ = cKDTree(pts[walls]).query(pts[b], distance_upper_bound=2.0 * spacing_m)
+            if np.isfinite(dist).any():
+                body_wall = min(body_wall, float(dist[np.isfinite(dist)].min()) / spacing_m)
+    return {"floe_floe_d": body_body, "floe_wall_d": body_wall}

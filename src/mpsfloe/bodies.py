@@ -29,6 +29,7 @@ import numpy as np
 
 from mpsfloe.config import BodyCfg, Case
 from mpsfloe.geometry import contains
+from mpsfloe.kernels.contact import nearest_obstacle
 from mpsfloe.state import BODY
 
 
@@ -171,6 +172,76 @@ class RigidBodies:
             self._impulse += self.mass_kg_per_m[:, None] * ((T - self._v0) - self.gravity_m_s2 * dt_s)
             self._angular_impulse += self.inertia_kg_m * (omega - self._w0)
             self._impulse_time += dt_s
+
+    def resolve_contacts(self, s, ptr, idx, contact_m: float, restitution: float,
+                         iterations: int = 3) -> int:
+        """Body-level contact (after the step's final projection): for every pair of
+        bodies, and every body and wall, whose particles are closer than contact_m, the
+        deepest pair is the contact point, with normal n from the obstacle to the body.
+        The bodies are moved apart along n by the overlap (shared by inverse mass; a wall
+        does not move), and an approaching normal velocity v_n is reversed by the impulse
+        J = -(1 + e) v_n / (1/m_A + 1/m_B + (q_A x n)^2 / I_A + (q_B x n)^2 / I_B) of two
+        rigid bodies. Repeated `iterations` times, then the particles are placed on the
+        new rigid state. Returns the number of contacts."""
+        near, dist = nearest_obstacle(s.pos_m, s.kind, s.body, ptr, idx, contact_m)
+        sel = np.flatnonzero(near >= 0)
+        if sel.size == 0:
+            return 0
+        a = s.body[sel]
+        j = near[sel]
+        b = np.where(s.kind[j] == BODY, s.body[j], -1)
+        key = a * (self.count + 1) + b + 1
+        order = np.lexsort((dist[sel], key))
+        first = np.r_[True, key[order][1:] != key[order][:-1]]
+        pick = order[first]
+        pick = pick[(b[pick] < 0) | (a[pick] < b[pick])]   # each body pair once
+        inv_m = 1.0 / self.mass_kg_per_m
+        inv_i = 1.0 / self.inertia_kg_m
+        contacts = [(int(a[k]), int(b[k]), s.offset_m[sel[k]], s.offset_m[j[k]] if b[k] >= 0 else None,
+                     s.pos_m[j[k]].copy(), s.vel_m_s[j[k]].copy()) for k in pick]
+        for _ in range(iterations):
+            for A, B, qa0, qb0, wall_pos, wall_vel in contacts:
+                qa = rotation(self.angle_rad[A]) @ qa0
+                pa = self.centroid_m[A] + qa
+                if B >= 0:
+                    qb = rotation(self.angle_rad[B]) @ qb0
+                    pb = self.centroid_m[B] + qb
+                    wb, jb = inv_m[B], inv_i[B]
+                    vb = self.velocity_m_s[B] + self.omega_rad_s[B] * np.array([-qb[1], qb[0]])
+                else:
+                    qb, pb, wb, jb, vb = np.zeros(2), wall_pos, 0.0, 0.0, wall_vel
+                gap = pa - pb
+                r = float(np.hypot(*gap))
+                if r >= contact_m or r == 0.0:
+                    continue
+                n = gap / r
+                wa, ja = inv_m[A], inv_i[A]
+                overlap = contact_m - r
+                self.centroid_m[A] += n * overlap * wa / (wa + wb)
+                if B >= 0:
+                    self.centroid_m[B] -= n * overlap * wb / (wa + wb)
+                va = self.velocity_m_s[A] + self.omega_rad_s[A] * np.array([-qa[1], qa[0]])
+                vn = float((va - vb) @ n)
+                if vn >= 0.0:
+                    continue
+                ca = qa[0] * n[1] - qa[1] * n[0]
+                cb = qb[0] * n[1] - qb[1] * n[0]
+                impulse = -(1.0 + restitution) * vn / (wa + wb + ca * ca * ja + cb * cb * jb)
+                self.velocity_m_s[A] += impulse * wa * n
+                self.omega_rad_s[A] += impulse * ca * ja
+                if B >= 0:
+                    self.velocity_m_s[B] -= impulse * wb * n
+                    self.omega_rad_s[B] -= impulse * cb * jb
+        self.place(s)
+        return len(contacts)
+
+    def place(self, s) -> None:
+        """Put every body particle on its body's rigid state (position and velocity)."""
+        sel = np.flatnonzero(s.kind == BODY)
+        k = s.body[sel]
+        q = np.einsum("nij,nj->ni", rotation(self.angle_rad)[k], s.offset_m[sel])
+        s.pos_m[sel] = self.centroid_m[k] + q
+        s.vel_m_s[sel] = self.velocity_m_s[k] + self.omega_rad_s[k, None] * np.column_stack([-q[:, 1], q[:, 0]])
 
     STATE_ARRAYS = ("centroid_m", "angle_rad", "velocity_m_s", "omega_rad_s", "force_N_per_m",
                     "torque_N", "_impulse", "_angular_impulse")

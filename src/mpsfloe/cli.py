@@ -153,6 +153,8 @@ def _report(run_dir: Path, animation: bool) -> int:
         sub = f"submerged at {m['submerged_at_s']:.2f} s (#{m['order']})" if m["order"] else "not submerged"
         print(f"  floe {m['body']}: {m['mode']:13s} peak {m['peak_angle_deg']:+6.0f} deg, {sub}, "
               f"net dx {m['net_dx_m']:+.3f} m")
+    c = result["contact"]
+    print(f"  closest approach in the snapshots: floe-floe {c['floe_floe_d']:.2f} d, floe-wall {c['floe_wall_d']:.2f} d")
     print(f"report: {result['report']}")
     return 0
 

@@ -31,6 +31,9 @@ class Model:
     gravity_m_s2: np.ndarray
     fluid_density_kg_m3: float
     neighbor_skin_m: float
+    body_contact: bool = True         # body-level contact after the final projection
+    contact_distance_m: float = 0.0
+    contact_restitution: float = 0.2
 
     @classmethod
     def from_case(cls, case: Case) -> "Model":
@@ -57,6 +60,9 @@ class Model:
             gravity_m_s2=np.array([0.0, -case.fluid.gravity_m_s2]),
             fluid_density_kg_m3=case.fluid.density_kg_m3,
             neighbor_skin_m=0.6 * d,
+            body_contact=case.body_model.contact == "rigid",
+            contact_distance_m=case.body_model.contact_distance_d * d,
+            contact_restitution=case.body_model.contact_restitution,
         )
 
     @property

@@ -160,14 +160,14 @@ class SolveResult:
 
 
 class _Csr:
-    """A CSR matrix as plain arrays for the numba kernels."""
+    """A CSR matrix as plain arrays for the numba kernels (values in `dtype`)."""
 
-    def __init__(self, M):
+    def __init__(self, M, dtype=np.float64):
         M = sp.csr_matrix(M)
         M.sort_indices()
         self.indptr = M.indptr.astype(np.int32)  # int32: less memory traffic than int64
         self.indices = M.indices.astype(np.int32)
-        self.data = M.data.astype(np.float64)
+        self.data = M.data.astype(dtype)
         self.shape = M.shape
 
     def matvec(self, x):
@@ -195,9 +195,11 @@ class AMGPreconditioner:
                                                smooth=("jacobi", {"weighting": "local"}))
         self.size = A.shape[0]
         self.sweeps = sweeps
-        self.A = [_Csr(lv.A) for lv in ml.levels]
-        self.P = [_Csr(lv.P) for lv in ml.levels[:-1]]
-        self.R = [_Csr(lv.P.T) for lv in ml.levels[:-1]]
+        # single-precision values: the cycle is memory-bound and only preconditions (CG
+        # itself runs in double precision on the exact matrix)
+        self.A = [_Csr(lv.A, np.float32) for lv in ml.levels]
+        self.P = [_Csr(lv.P, np.float32) for lv in ml.levels[:-1]]
+        self.R = [_Csr(lv.P.T, np.float32) for lv in ml.levels[:-1]]
         self.inv_diag = [1.0 / lv.A.diagonal() for lv in ml.levels]
         self.coarse_inv = np.linalg.pinv(ml.levels[-1].A.toarray())
         self.levels = len(ml.levels)

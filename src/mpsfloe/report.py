@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mpsfloe.analysis import FloeResult, Structure, analyse, read_bodies, write_modes_csv
+from mpsfloe.analysis import FloeResult, Structure, analyse, closest_approach, read_bodies, write_modes_csv
 from mpsfloe.output.files import atomic_write_text
 
 KIND_COLOURS = {0: "#9ecae1", 1: "#636363", 2: "#bdbdbd", 3: "#31a354", 4: "#e6550d"}
@@ -203,7 +203,8 @@ def _fmt(v, unit="", digits=3):
 
 
 def write_html(run_dir: Path, case: dict, summary: dict, results: list[FloeResult],
-               st: Structure | None, images: dict[str, list[Path]], animation: Path | None) -> Path:
+               st: Structure | None, images: dict[str, list[Path]], animation: Path | None,
+               contact: dict) -> Path:
     report = case.get("report") or {}
     paper_modes = report.get("paper_modes") or []
     rows = []
@@ -231,6 +232,9 @@ def write_html(run_dir: Path, case: dict, summary: dict, results: list[FloeResul
     if case.get("inflow"):
         params.append(("inflow", f"{case['inflow'].get('velocity_m_s') or 'profile'} m/s over "
                                  f"{case['inflow']['depth_m']:g} m"))
+    params.append(("closest approach (snapshots)",
+                   f"floe-floe {contact['floe_floe_d']:.2f} d, floe-wall {contact['floe_wall_d']:.2f} d "
+                   "(particles 1 d apart in contact; much less means bodies interpenetrate)"))
     if st is not None:
         params.append(("structure", f"'{st.name}': x {st.x_min_m:g}-{st.x_max_m:g} m, underside "
                                     f"{st.underside_m:g} m, top {st.top_m:g} m"))
@@ -290,7 +294,8 @@ def make_report(run_dir: Path, animation: bool = True) -> dict:
     times = report_cfg.get("frame_times_s") or list(np.linspace(0, summary.get("simulated_time_s", 0), 5))
     images["frames"] = write_frames(run_dir, case, series, times)
     movie = write_animation(run_dir, case, series, report_cfg.get("animation_max_frames", 150)) if animation else None
-    page = write_html(run_dir, case, summary, results, st, images, movie)
-    return {"modes": [r.__dict__ for r in results], "report": str(page),
+    contact = closest_approach([f for _, f in snapshots(run_dir)], case["particles"]["spacing_m"])
+    page = write_html(run_dir, case, summary, results, st, images, movie, contact)
+    return {"modes": [r.__dict__ for r in results], "report": str(page), "contact": contact,
             "animation": str(movie) if movie else None,
             "frames": [str(p) for p in images["frames"]]}

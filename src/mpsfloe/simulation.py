@@ -142,7 +142,8 @@ class Simulation:
         if case.checkpoint.interval_s is not None:
             self.checkpoints.advance()
         self.watchdog = Watchdog(case, self.geometry, self.bodies.names,
-                                 expected_speed_m_s(case, self.paddle, self.inflow))
+                                 expected_speed_m_s(case, self.paddle, self.inflow,
+                                                    float(np.hypot(*self.particles.vel_m_s.T).max())))
         self.series: dict[str, CsvSeries] = {}
         self.resumed_from: Path | None = None
         self.last_checkpoint: tuple[Path, float] | None = None

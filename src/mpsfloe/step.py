@@ -6,7 +6,8 @@
     3. number density n* at r*, free surface where n* < beta n0            (eq. 5)
     4. pressure Poisson equation in n* (and div u*), solved implicitly      (eq. 3)
     5. correction: u = u* - dt grad p / rho,  r = r* - dt^2 grad p / rho    (eq. 2)
-    6. rigid-body projection of every floating body                        (eqs. 6-10)
+    6. rigid-body projection of every floating body                        (eqs. 6-10),
+       then body-level contact between bodies and with walls (body_model.contact)
 """
 from __future__ import annotations
 
@@ -122,5 +123,8 @@ def advance(s: Particles, model: Model, nlist: NeighborList, solver: PressureSol
     # 6. floating bodies back onto rigid motion (eqs. 6-10)
     if has_bodies:
         bodies.project(s, dt_s, final=True)
+        if model.body_contact:
+            bodies.resolve_contacts(s, nlist.ptr, nlist.idx, model.contact_distance_m,
+                                    model.contact_restitution)
         timer.lap("bodies")
     return StepInfo(result.iterations, result.residual, int(surface.sum()))

@@ -20,13 +20,14 @@ from mpsfloe.state import BODY, FLUID, Particles
 CROSSED_DEPTH_D = 1.5
 
 
-def expected_speed_m_s(case, paddle, inflow) -> float:
+def expected_speed_m_s(case, paddle, inflow, initial_speed_m_s: float) -> float:
     """The speed scale of a case: watchdog.expected_speed_m_s, or the largest of the
-    free-fall speed over the domain height, the inflow speed and the paddle's top speed."""
+    free-fall speed over the domain height, the inflow speed, the paddle's top speed and
+    the largest initial speed."""
     if case.watchdog.expected_speed_m_s is not None:
         return case.watchdog.expected_speed_m_s
     height = case.domain.y_max_m - case.domain.y_min_m
-    scales = [math.sqrt(2.0 * case.fluid.gravity_m_s2 * height)]
+    scales = [math.sqrt(2.0 * case.fluid.gravity_m_s2 * height), initial_speed_m_s]
     if inflow is not None:
         scales.append(float(inflow.speed_m_s.max()))
     if paddle is not None:
