@@ -248,3 +248,21 @@ def test_floe_bounces_off_a_wall():
     e = case.body_model.contact_restitution
     assert 0.5 * e * 0.95 < sim.bodies.velocity_m_s[0, 0] < 0.5 * e * 1.25
     assert closest > 0.9 and sim.bodies.centroid_m[0, 0] > 0.05
+
+
+def test_sixty_bodies_in_one_run(tmp_path):
+    """60 small floes (3 rows of 20; there is no cap on the count) rising in a tank: every
+    one tracked in bodies.csv at every sample, with finite angles."""
+    rows = ",".join(
+        f'{{name="r{r}f", length_m=0.03, thickness_m=0.02, center_m=[0.06, {0.08 + 0.07 * r:.2f}],'
+        f' specific_gravity=0.91, count=20, pitch_m=[0.05, 0.0]}}' for r in range(3))
+    from mpsfloe.validation import read_csv, run_case
+    summary = run_case("floe_at_rest", tmp_path, [
+        "domain.x_max_m=1.1", "solids.0.x_max_m=1.1", "fluid_regions.0.x_max_m=1.1",
+        "time.end_time_s=0.2", "output.vtu=false", f"bodies=[{rows}]"])
+    assert summary["bodies"] == 60
+    b = read_csv(tmp_path / "bodies.csv")
+    times = np.unique(b["time_s"])
+    assert len(b["time_s"]) == 60 * len(times) and len(times) >= 20
+    assert set(b["body"].astype(int)) == set(range(1, 61))
+    assert np.isfinite(b["angle_deg"]).all()
