@@ -79,7 +79,7 @@ def test_modes_of_synthetic_angle_series(tmp_path):
         (t, x, dive, 60.0 * np.sin(np.pi * np.clip(t / 2.4, 0, 1))),  # a 60-degree rise and fall
         (t, x, dive, 10.0 * np.sin(2 * np.pi * t)),                   # a 10-degree wobble
         (t, 0.5 + 0 * t, 0.4336 + 0 * t, 5.0 * np.sin(t)),            # stays upstream
-        (t, x, 0.4336 + 0.01 * t, -20.0 * ramp),                      # rides over the plate
+        (t, 0.9 + 0.1 * t, 0.4336 + 0.01 * t, -20.0 * ramp),          # rides over the plate to the shore side
     ]
     results, st = analyse(synthetic_run(tmp_path, floes))
     modes = [r.mode for r in results]

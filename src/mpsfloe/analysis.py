@@ -5,10 +5,10 @@ flow_direction = 1):
 
 * rotation angle: the body's angle from horizontal, counterclockwise positive and
   unwrapped (bodies.csv), taken relative to its angle at t = 0;
-* submerged at: the first time the centroid has passed the structure's upstream face
-  while below its underside (the floe is going under the plate);
-* carried over: the centroid has passed the upstream face while above the plate's top
-  (the floe went over the structure to the shore side);
+* submerged at: the first time the centroid is under the plate, between its upstream
+  face and its far end, below its underside (the floe is going under the plate);
+* carried over: the centroid reached the shore side, beyond the plate's far end,
+  without going under the plate (the overtopping carried it over the structure);
 * peak angle: the signed rotation of largest magnitude before submergence (over the
   whole run for a floe that does not submerge); reversal: how far the floe turned back
   from that peak before submergence;
@@ -77,14 +77,29 @@ def structure_of(case: dict) -> Structure | None:
 
 
 def submergence_time(t_s, x_m, y_m, st: Structure) -> float:
-    """First time the centroid is past the upstream face and below the underside (NaN if never)."""
-    under = st.past_face(x_m) & (np.asarray(y_m) < st.underside_m)
+    """First time the centroid is under the plate: between its ends, below its underside
+    (NaN if never; a floe that dips on the shore side after going over does not count)."""
+    x = np.asarray(x_m)
+    under = (x >= st.x_min_m) & (x <= st.x_max_m) & (np.asarray(y_m) < st.underside_m)
     return float(np.asarray(t_s)[np.argmax(under)]) if under.any() else math.nan
 
 
-def was_carried_over(x_m, y_m, st: Structure) -> bool:
-    """True if the centroid passed the upstream face above the plate's top."""
-    return bool((st.past_face(x_m) & (np.asarray(y_m) > st.top_m)).any())
+def shore_time(t_s, x_m, st: Structure) -> float:
+    """First time the centroid is on the shore side, beyond the plate's far end (NaN if never)."""
+    far = st.x_max_m if st.direction > 0 else st.x_min_m
+    beyond = st.direction * (np.asarray(x_m) - far) > 0
+    return float(np.asarray(t_s)[np.argmax(beyond)]) if beyond.any() else math.nan
+
+
+def passage(t_s, x_m, y_m, st: Structure) -> tuple[float, bool]:
+    """(submerged at, carried over): whichever came first, going under the plate or
+    reaching the shore side (a floe carried over that later drifts under the plate's
+    far edge did not go under; one that went under and surfaced beyond was not carried)."""
+    t_under = submergence_time(t_s, x_m, y_m, st)
+    t_shore = shore_time(t_s, x_m, st)
+    if math.isfinite(t_under) and not t_shore < t_under:
+        return t_under, False
+    return math.nan, math.isfinite(t_shore)
 
 
 def peak_and_reversal(t_s, angle_deg, until_s: float) -> tuple[float, float]:
@@ -154,8 +169,7 @@ def analyse(run_dir: Path) -> tuple[list[FloeResult], Structure | None]:
     results = []
     for k, s in sorted(series.items()):
         t, x, y, a = s["time_s"], s["x_m"], s["y_m"], s["angle_deg"]
-        t_sub = submergence_time(t, x, y, st) if st else math.nan
-        carried = was_carried_over(x, y, st) if st else False
+        t_sub, carried = passage(t, x, y, st) if st else (math.nan, False)
         peak, reversal = peak_and_reversal(t, a, t_sub if math.isfinite(t_sub) else math.inf)
         dx = float(x[-1] - x[0])
         results.append(FloeResult(k, s["name"], classify(peak, math.isfinite(t_sub), carried, under, half),

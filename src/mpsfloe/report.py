@@ -258,10 +258,10 @@ td,th{{border:1px solid #ccc;padding:3px 8px;text-align:left}}</style></head><bo
 <table><tr><th>floe</th><th>this run</th><th>paper</th><th>submerged at</th><th>order</th>
 <th>peak angle</th><th>turned back</th><th>net displacement</th><th>carried over</th></tr>{''.join(rows)}</table>
 <p>Paper: {html.escape(report.get('paper_result', ''))}</p>
-<p>Criteria (docs/results.md): submerged = the centroid passes the structure's upstream face
-below its underside; under-turning: peak rotation before that of at least
+<p>Criteria (docs/results.md): submerged = the centroid is under the plate (between its
+ends, below its underside); under-turning: peak rotation before that of at least
 {analysis.get('under_turning_deg', 150):g}°; half-turning: at least {analysis.get('half_turning_deg', 30):g}°;
-sliding: less; carried over: past the face above the plate's top. Data: <a href="modes.csv">modes.csv</a>,
+sliding: less; carried over: reached the shore side beyond the plate without going under it. Data: <a href="modes.csv">modes.csv</a>,
 <a href="bodies.csv">bodies.csv</a>.</p>
 <h2>Rotation angles</h2>{imgs('angles')}
 <h2>Trajectories</h2>{imgs('trajectories')}
