@@ -82,7 +82,7 @@ class MPSCfg(Strict):
 
 class SolverCfg(Strict):
     method: Literal["cg_amg", "cg_jacobi", "direct"] = "cg_amg"
-    relative_tolerance: Annotated[float, Field(strict=True, gt=0, lt=1)] = 1.0e-6
+    relative_tolerance: Annotated[float, Field(strict=True, gt=0, lt=1)] = 1.0e-5
     max_iterations: Annotated[int, Field(strict=True, ge=1)] = 2000
 
 
