@@ -19,13 +19,15 @@ from mpsfloe.validation import channel_metrics, crest_heights, read_csv, run_cas
 @pytest.fixture(scope="module")
 def channel_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("channel")
-    run_case("open_channel", out, ["time.end_time_s=6.0"])
+    run_case("open_channel", out, ["time.end_time_s=10.0"])
     return out
 
 
 def test_channel_discharge_depth_and_particle_budget(channel_run):
     r = channel_metrics(channel_run, spin_up_s=1.0)
-    # mass conservation through mid-channel: U h within 5 % (averaged over 1-6 s)
+    # mass conservation through mid-channel: U h within 5 %, averaged over 1-10 s (the
+    # start excites a seiche of about 1.8 s that swings the discharge by 20 %; a shorter
+    # window holds a fraction of a swing and its mean moves by several per cent)
     assert r.discharge_m2_s == pytest.approx(r.target_discharge_m2_s, rel=0.05)
     assert r.inflow_discharge_m2_s == pytest.approx(r.target_discharge_m2_s, rel=0.05)
     # the weir holds the depth: the 0.5 s running mean of the surface within 1 d of 0.2 m

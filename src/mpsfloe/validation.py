@@ -353,7 +353,7 @@ def validate_all(out_dir: Path, only=None) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         if "channel" in wanted:
             run_dir = Path(tmp) / "channel"
-            run_case("open_channel", run_dir, ["time.end_time_s=6.0"])
+            run_case("open_channel", run_dir, ["time.end_time_s=10.0"])
             plot_channel(run_dir, out_dir / "open_channel.png")
             r = channel_metrics(run_dir, spin_up_s=1.0)
             summary["channel"] = {k: v for k, v in asdict(r).items() if k != "particle_counts"} | {
