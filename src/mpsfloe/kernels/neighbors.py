@@ -140,7 +140,3 @@ class NeighborList:
             self.build(pos_m)
             return True
         return False
-
-    def cell_order(self, pos_m) -> np.ndarray:
-        """A permutation that sorts particles by cell (stable), for memory locality."""
-        return np.argsort(self.cells(pos_m), kind="stable")
