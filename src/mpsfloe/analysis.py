@@ -28,7 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-MODES = ("under-turning", "half-turning", "sliding", "not submerged", "carried over")
+from mpsfloe.config import MODE_NAMES as MODES  # the modes, one list shared with the case schema
+from mpsfloe.output.series import read_csv
+
 MODE_COLUMNS = ("body", "name", "mode", "submerged_at_s", "order", "peak_angle_deg", "reversal_deg",
                 "net_dx_m", "net_dx_over_length", "carried_over")
 
@@ -127,17 +129,12 @@ def classify(peak_deg: float, submerged: bool, carried: bool, under_deg: float, 
 
 
 def read_bodies(path: Path) -> dict[int, dict[str, np.ndarray]]:
-    """bodies.csv as {body number: {column: array}}."""
-    import csv
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    out: dict[int, dict] = {}
-    for r in rows:
-        out.setdefault(int(r["body"]), []).append(r)
+    """bodies.csv as {body number: {column: array}} ("name" as one string)."""
+    table = read_csv(path)
     series = {}
-    for k, rs in out.items():
-        series[k] = {c: (np.array([float(r[c]) for r in rs]) if c != "name" else rs[0][c])
-                     for c in rs[0]}
+    for k in np.unique(table["body"]).astype(int):
+        sel = table["body"] == k
+        series[int(k)] = {c: (v[sel] if c != "name" else str(v[sel][0])) for c, v in table.items()}
     return series
 
 

@@ -15,6 +15,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from mpsfloe.config import load_case
+from mpsfloe.output.series import read_csv
 from mpsfloe.simulation import Simulation
 from mpsfloe.state import FLUID, WALL
 
@@ -173,21 +174,6 @@ def plot_hydrostatic(res: HydrostaticResult, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def read_csv(path: Path) -> dict[str, np.ndarray]:
-    """A series CSV as columns: numbers as float arrays (blank = NaN), text as str arrays."""
-    import csv
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    out = {}
-    for key in rows[0] if rows else []:
-        values = [r[key] for r in rows]
-        try:
-            out[key] = np.array([float(v) if v != "" else np.nan for v in values])
-        except ValueError:
-            out[key] = np.array(values)
-    return out
 
 
 def run_case(name: str, out_dir: Path, overrides=()) -> dict:

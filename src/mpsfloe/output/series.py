@@ -1,9 +1,12 @@
 """Time series as CSV, appended and flushed at each sample (a crash loses no sample)."""
 from __future__ import annotations
 
+import csv
 import math
 import os
 from pathlib import Path
+
+import numpy as np
 
 BODY_COLUMNS = ("time_s", "body", "name", "x_m", "y_m", "angle_deg", "vx_m_s", "vy_m_s",
                 "omega_rad_s", "fx_N_per_m", "fy_N_per_m", "torque_N")
@@ -71,3 +74,17 @@ def body_rows(time_s: float, bodies) -> list[dict]:
              "omega_rad_s": float(bodies.omega_rad_s[k]),
              "fx_N_per_m": float(bodies.force_N_per_m[k, 0]), "fy_N_per_m": float(bodies.force_N_per_m[k, 1]),
              "torque_N": float(bodies.torque_N[k])} for k in range(bodies.count)]
+
+
+def read_csv(path: Path) -> dict[str, np.ndarray]:
+    """A series CSV as columns: numbers as float arrays (blank = NaN), text as str arrays."""
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    out = {}
+    for key in rows[0] if rows else []:
+        values = [r[key] for r in rows]
+        try:
+            out[key] = np.array([float(v) if v != "" else np.nan for v in values])
+        except ValueError:
+            out[key] = np.array(values)
+    return out
