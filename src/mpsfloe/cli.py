@@ -1,4 +1,4 @@
-"""The command line: mpsfloe run | report | cases | check | validate.
+"""The command line: mpsfloe run | report | cases | check | validate | ensemble | sweep.
 
 Exit status: 0 success, 2 bad input (case file or arguments), 3 the run failed,
 130 / 143 stopped by SIGINT (Ctrl-C) / SIGTERM after writing a checkpoint.
@@ -48,6 +48,27 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--out", type=Path, default=Path("docs/img"), help="folder for the plots (default docs/img)")
     val.add_argument("--only", action="append", choices=["hydrostatic", "dam_break", "channel", "waves"],
                      help="run only these validations (repeatable); results.json keeps the others")
+    for name, what in (("ensemble", "N runs of a case that differ in their seed, on Dask"),
+                       ("sweep", "an ensemble at every point of a grid of case keys, on Dask")):
+        ens = sub.add_parser(name, help=what)
+        ens.add_argument("case", help="built-in case name or path to a .toml file")
+        if name == "sweep":
+            ens.add_argument("--vary", action="append", required=True, metavar="KEY.PATH=V1,V2,...",
+                             help="a case key and its values (repeatable: the grid of all of them)")
+        ens.add_argument("--members", type=int, default=8 if name == "ensemble" else 4,
+                         help="members per grid point (default %(default)s)")
+        ens.add_argument("--noise", type=float, default=1e-3, metavar="M_S",
+                         help="rms speed of each member's random start velocity (default %(default)g m/s)")
+        ens.add_argument("--jitter", type=float, default=0.0, metavar="D",
+                         help="lattice jitter in spacings (default 0: it kicks the water, docs/ensembles.md)")
+        ens.add_argument("--set", action="append", default=[], metavar="KEY.PATH=VALUE",
+                         help="override a case key for every member")
+        ens.add_argument("--out", type=Path, help=f"folder of the members and results (default runs/CASE_{name})")
+        ens.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+        ens.add_argument("--threads-per-worker", type=int, metavar="T",
+                         help="numba threads of each member (default: the cores over the workers)")
+        ens.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="use this running Dask scheduler")
+        ens.add_argument("--quiet", action="store_true", help="no progress display")
     return p
 
 
@@ -95,6 +116,54 @@ def cmd_validate(args) -> int:
     from mpsfloe.validation import validate_all
     summary = validate_all(args.out, args.only)
     print(json.dumps(summary, indent=1))
+    return 0
+
+
+def cmd_ensemble(args) -> int:
+    from mpsfloe.ensemble.driver import ClusterChoice, SchedulerError, run_ensemble, write_outputs
+    from mpsfloe.ensemble.plan import Perturbation, conflicting, grid, parse_vary, plan
+    for flag, value in (("--workers", args.workers), ("--threads-per-worker", args.threads_per_worker)):
+        if value is not None and value < 1:
+            raise CaseError(f"{flag} {value}: give at least 1")
+    vary = parse_vary(args.vary) if args.command == "sweep" else []
+    perturbation = Perturbation(args.noise, args.jitter)
+    case = _load(args.case, args.set)
+    out = args.out or Path("runs") / f"{case.case.name}_{args.command}"
+    case_arg = str(Path(args.case).resolve()) if Path(args.case).suffix == ".toml" else args.case
+    members = plan(case_arg, out.resolve(), args.members, args.set, vary, perturbation)
+    conflicts = [c for m in members if (c := conflicting(m))]
+    if conflicts:
+        more = f" (and {len(conflicts) - 1} more)" if len(conflicts) > 1 else ""
+        raise CaseError(f"{conflicts[0]}{more}; give another --out, or delete it to start afresh")
+    out.mkdir(parents=True, exist_ok=True)
+    choice = ClusterChoice(args.scheduler, args.workers, args.threads_per_worker)
+    print(f"{case.case.name}: {len(members)} members ({len(grid(vary))} grid points x {args.members}) "
+          f"-> {out}", flush=True)
+    try:
+        records, interrupted, _ = run_ensemble(case_arg, members, out.resolve(), choice, progress=not args.quiet)
+    except SchedulerError as exc:
+        print(f"mpsfloe: error: {exc}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    summary = write_outputs(out, case.case.name, records, grid(vary), args.members, vary,
+                            {"velocity_noise_m_s": args.noise, "jitter_d": args.jitter})
+    for pt in summary["points"]:
+        label = ", ".join(f"{k} = {v}" for k, v in pt["values"].items())
+        print(f"{label + ': ' if label else ''}{pt['finished']}/{pt['members']} finished; all floes under "
+              f"p = {pt['all_under']['p']:.2f} ({pt['all_under']['low']:.2f}-{pt['all_under']['high']:.2f})")
+        for f in pt["floes"]:
+            m = f["modes"][f["most_likely_mode"]]
+            print(f"  floe {f['body']}: most likely {f['most_likely_mode']} (p = {m['p']:.2f}, "
+                  f"{m['low']:.2f}-{m['high']:.2f}); goes under p = {f['goes_under']['p']:.2f}")
+    print(f"results: {out / 'ensemble.html'}, {out / 'members.csv'}, {out / 'ensemble.json'}")
+    if interrupted:
+        print("mpsfloe: stopped; run the same command again to continue (finished members are kept, "
+              "interrupted ones resume from their checkpoints)", file=sys.stderr)
+        return 130
+    failed = [r for r in records if r["status"] != "done"]
+    if failed:
+        print(f"mpsfloe: {len(failed)} member{'s' if len(failed) > 1 else ''} did not finish (see "
+              f"members.csv and {out / 'logs'}); the others are in the results", file=sys.stderr)
+        return EXIT_RUN_FAILED
     return 0
 
 
@@ -232,6 +301,8 @@ def main(argv=None) -> int:
             return cmd_check(args)
         if args.command == "validate":
             return cmd_validate(args)
+        if args.command in ("ensemble", "sweep"):
+            return cmd_ensemble(args)
         if args.command == "report":
             return _report(args.run_dir, animation=not args.no_animation)
         return cmd_run(args)

@@ -53,13 +53,20 @@ class Domain(Strict):
 
 
 class ParticlesCfg(Strict):
-    """start_jitter_d > 0 displaces every fluid particle's start by a uniform random
-    vector with components within +-start_jitter_d * d, drawn with `seed`: runs that
-    differ only in the seed are the members of an ensemble (docs/results.md)."""
+    """Perturbed starts, drawn with `seed`, for the members of an ensemble (runs that
+    differ only in the seed; docs/ensembles.md):
+
+    * start_velocity_noise_m_s > 0 adds to every fluid particle's start velocity a random
+      vector of this rms speed (normal components; the perturbation of `mpsfloe ensemble`);
+    * start_jitter_d > 0 displaces every fluid particle's start by a uniform random vector
+      with components within +-start_jitter_d * d. A jittered lattice changes the number
+      density, and the pressure source turns that into a kick: 0.05 d gives 0.27 m/s in
+      still water, 0.01 d about 1 cm/s (docs/ensembles.md), far from small."""
     spacing_m: Positive
     wall_rows: Annotated[int, Field(strict=True, ge=1, le=10)] = 2
     dummy_rows: Annotated[int, Field(strict=True, ge=0, le=10)] = 2
     start_jitter_d: Annotated[float, Field(strict=True, ge=0, le=0.2, allow_inf_nan=False)] = 0.0
+    start_velocity_noise_m_s: Annotated[float, Field(strict=True, ge=0, le=0.05, allow_inf_nan=False)] = 0.0
     seed: Annotated[int, Field(strict=True, ge=0)] = 0
 
 

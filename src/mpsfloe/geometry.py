@@ -179,6 +179,17 @@ def start_jitter_m(case, count: int) -> np.ndarray:
     return rng.uniform(-1.0, 1.0, (count, 2)) * (p.start_jitter_d * p.spacing_m)
 
 
+def start_velocity_noise_m_s(case, count: int) -> np.ndarray:
+    """Random velocities added to the fluid particles' start velocities, of rms speed
+    particles.start_velocity_noise_m_s (each component normal with standard deviation
+    noise / sqrt 2), from its own stream of particles.seed (zeros when the noise is 0)."""
+    p = case.particles
+    if p.start_velocity_noise_m_s == 0.0:
+        return np.zeros((count, 2))
+    rng = np.random.default_rng([p.seed, 1])
+    return rng.normal(0.0, p.start_velocity_noise_m_s / np.sqrt(2.0), (count, 2))
+
+
 def too_thin_warnings(thickness: np.ndarray, owner: np.ndarray, solids: list, wall_rows: int) -> list[str]:
     """A warning for every solid whose thickness (in spacings) through some wall point is
     below 2 wall_rows: its two faces then share wall particles."""
@@ -242,7 +253,7 @@ def build_geometry(case: Case) -> Geometry:
     kind = np.concatenate([np.full(fluid.sum(), FLUID), wall_kind, np.full(dummy.sum(), DUMMY)])
     pos = np.concatenate([pts[fluid] + start_jitter_m(case, int(fluid.sum())), pts[wall], pts[dummy]])
     density = np.full(len(pos), case.fluid.density_kg_m3)
-    vel = np.concatenate([velocity[fluid], np.zeros((wall.sum() + dummy.sum(), 2))])
+    vel = np.concatenate([velocity[fluid] + start_velocity_noise_m_s(case, int(fluid.sum())), np.zeros((wall.sum() + dummy.sum(), 2))])
     flat_normals = normals.reshape(-1, 2)
     normal = np.concatenate([np.zeros((fluid.sum(), 2)), flat_normals[wall], flat_normals[dummy]])
     owner = np.concatenate([np.full(fluid.sum(), -1), solid_index[wall], solid_index[dummy]])

@@ -345,11 +345,15 @@ class Simulation:
         return time.perf_counter() - self._t0 if hasattr(self, "_t0") else 0.0
 
     def _on_signal(self, signum, frame) -> None:
+        """SIGINT or SIGTERM: stop at the next checkpoint point. A second Ctrl-C stops at
+        once; a repeated SIGTERM (a batch system, a dying ensemble worker) changes nothing."""
         if self.stop_signal is not None:
-            raise KeyboardInterrupt   # a second signal: stop at once
+            if signum == signal.SIGINT:
+                raise KeyboardInterrupt
+            return
         self.stop_signal = signum
         print(f"mpsfloe: {signal.Signals(signum).name} received: stopping at the next checkpoint "
-              "point (a few steps); send it again to stop at once", file=sys.stderr, flush=True)
+              "point (a few steps); Ctrl-C again stops at once", file=sys.stderr, flush=True)
 
     def _where_to_resume(self) -> str:
         if self.last_checkpoint is None:
