@@ -72,6 +72,10 @@ def test_members_differ_in_seed_only(tmp_path):
     assert {k: v for k, v in a["particles"].items() if k != "seed"} == \
            {k: v for k, v in b["particles"].items() if k != "seed"}
     assert members[3].setup["solids"][1]["y_min_m"] == 0.28
+    # keys joined by '+' take the same value
+    linked = plan(TINY, tmp_path, 1, [], parse_vary(["bodies.0.velocity_m_s.0+fluid_regions.0.velocity_m_s.0=0.2"]),
+                  Perturbation(1e-3, 0.0))[0].setup
+    assert linked["bodies"][0]["velocity_m_s"] == [0.2, 0.0] and linked["fluid_regions"][0]["velocity_m_s"] == [0.2, 0.0]
 
 
 @pytest.mark.parametrize("args, message", [

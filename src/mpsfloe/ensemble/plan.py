@@ -71,7 +71,9 @@ def split_values(text: str) -> list[str]:
 
 
 def parse_vary(items: list[str]) -> list[tuple[str, list[Any]]]:
-    """--vary KEY=V1,V2,... (repeatable) -> [(key, [values])]; values read as TOML."""
+    """--vary KEY=V1,V2,... (repeatable) -> [(key, [values])]; values read as TOML.
+    KEY may join keys that take the same value with '+' (the inflow speed and the
+    water's and floes' start speeds: inflow.velocity_m_s+fluid_regions.0.velocity_m_s.0)."""
     vary = []
     for item in items:
         if "=" not in item:
@@ -97,10 +99,10 @@ def grid(vary: list[tuple[str, list[Any]]]) -> list[dict[str, Any]]:
     return [dict(zip(keys, combo)) for combo in itertools.product(*(v for _, v in vary))]
 
 
-def _setting(key: str, value: Any) -> str:
-    """KEY=VALUE for --set (a JSON literal is a TOML literal for numbers, strings,
-    booleans and lists)."""
-    return f"{key}={json.dumps(value)}"
+def _settings(key: str, value: Any) -> list[str]:
+    """KEY=VALUE for --set, one for each of the keys joined by '+' (a JSON literal is a
+    TOML literal for numbers, strings, booleans and lists)."""
+    return [f"{k.strip()}={json.dumps(value)}" for k in key.split("+")]
 
 
 def plan(case_arg: str, out: Path, members: int, overrides: list[str],
@@ -116,7 +118,7 @@ def plan(case_arg: str, out: Path, members: int, overrides: list[str],
     points = grid(vary)
     for i, values in enumerate(points):
         point_dir = out / f"point_{i:02d}" if vary else out
-        settings = [_setting(k, v) for k, v in values.items()]
+        settings = [item for k, v in values.items() for item in _settings(k, v)]
         for j in range(members):
             sets = [*overrides, *settings, *perturbation.overrides(j + 1)]
             try:
