@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 CASE   ?= channel_current
 OUT    ?= runs/$(CASE)
 
-.PHONY: run test test-fast bench install clean
+.PHONY: run test test-fast test-floor bench docs install clean
 
 $(STAMP): pyproject.toml
 	test -d $(VENV) || $(PYTHON) -m venv $(VENV)
@@ -28,8 +28,21 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
 
+# the fast tests with every dependency at its floor (.ci/floor-requirements.txt), in .venv-floor
+FLOOR := .venv-floor
+test-floor:
+	test -d $(FLOOR) || $(PYTHON) -m venv $(FLOOR)
+	$(FLOOR)/bin/pip install --quiet -r .ci/floor-requirements.txt
+	$(FLOOR)/bin/pip install --quiet --no-deps -e .
+	NUMBA_CACHE_DIR=$(FLOOR)/numba-cache $(FLOOR)/bin/python -m pytest -q -m "not slow" -p no:cacheprovider
+
 bench: $(STAMP)
 	$(PY) benchmarks/run_all.py
+
+# the measured tables of README.md and docs/validation.md, from docs/img/results.json
+# (written by 'mpsfloe validate'); a test fails when they are stale
+docs: $(STAMP)
+	$(PY) tools/docs_tables.py
 
 clean:
 	rm -rf runs bench_out .pytest_cache

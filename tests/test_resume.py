@@ -295,3 +295,64 @@ def test_continue_resumes_a_run_of_the_same_case_and_never_replaces_another(tmp_
                      "--set", "particles.spacing_m=0.025", "--end-time", "0.03"]) == 2
         assert "with other settings" in capsys.readouterr().err
     assert (out / "case.json").exists()
+
+
+def test_summary_after_resumes_counts_every_session(tmp_path):
+    """A run in three sessions (end time 0.01, resumed to 0.02, then to 0.03) reports the
+    steps, phase times and build counts of all three, as a straight run does: the phase
+    times add up to the step time, and each resume adds one neighbour-list build."""
+    import json
+    from mpsfloe.cli import main
+    straight, pieces = tmp_path / "straight", tmp_path / "pieces"
+    assert _tiny_run(straight, "--end-time", "0.03") == 0
+    assert _tiny_run(pieces) == 0
+    for end in ("0.02", "0.03"):
+        assert main(["run", "--resume", str(pieces), "--quiet", "--no-report", "--end-time", end]) == 0
+    a, b = (json.loads((d / "summary.json").read_text()) for d in (straight, pieces))
+    assert b["steps"] == a["steps"]
+    for s in (a, b):
+        phases = sum(s["ms_per_step_by_phase"].values())
+        assert 0.6 * s["ms_per_step"] < phases <= s["ms_per_step"] * 1.001
+    assert b["neighbor_list_builds"] >= a["neighbor_list_builds"]   # not the last session's alone
+    assert b["preconditioner_builds"] >= a["preconditioner_builds"]
+
+
+def test_eta_uses_the_pace_of_this_session():
+    from mpsfloe.simulation import eta_s
+    # resumed at 4 s; 10 s of wall time for 1 s of simulated time; 5 s left: 50 s
+    assert eta_s(10.0, 4.0, 5.0, 10.0) == pytest.approx(50.0)
+    assert eta_s(0.0, 4.0, 4.0, 10.0) == 0.0
+
+
+TINY_PLATE = os.path.join(os.path.dirname(__file__), "cases", "tiny_plate.toml")
+
+
+def _threads_run(out, threads, *extra):
+    env = {**os.environ, "NUMBA_NUM_THREADS": str(threads)}
+    args = extra or ("run", TINY_PLATE, "--out", str(out), "--quiet", "--no-report", "--set",
+                     "time.end_time_s=0.2", "--set", "checkpoint.interval_s=0.1", "--set", "output.interval_s=0.05")
+    proc = mpsfloe(*args, env=env)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+
+
+def _same_files(a, b):
+    names = sorted(p.name for p in a.iterdir() if p.suffix in (".vtu", ".csv", ".pvd"))
+    assert "bodies.csv" in names and len(names) >= 6
+    for name in names:
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+def test_results_do_not_depend_on_the_thread_count_even_across_a_resume(tmp_path):
+    """The same run with 2 threads and with 1 is identical byte for byte; so is the
+    1-thread run resumed from its checkpoint after t = 0.1 s with 2 threads (the sums of the solver are taken
+    over fixed blocks, kernels/sparse.py)."""
+    two, one = tmp_path / "two", tmp_path / "one"
+    _threads_run(two, 2)
+    _threads_run(one, 1)
+    _same_files(two, one)
+    newest = sorted((one / "checkpoints").glob("step_*.npz"))[-1]
+    newest.unlink()                                  # the end checkpoint: resume from t = 0.1 s
+    assert 0.1 <= newest_checkpoint(one)[2]["time_s"] < 0.2     # the first checkpoint point after 0.1 s
+    _threads_run(one, 2, "run", "--resume", str(one), "--quiet", "--no-report")
+    _same_files(two, one)

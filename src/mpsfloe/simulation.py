@@ -81,6 +81,13 @@ class Schedule:
             self.advance()
 
 
+def eta_s(session_wall_s: float, session_start_s: float, time_s: float, end_time_s: float) -> float:
+    """The wall time to the end, at this session's pace: its wall time over the simulated
+    time it has advanced (from where it started or resumed), times what is left."""
+    done = time_s - session_start_s
+    return session_wall_s / done * (end_time_s - time_s) if done > 0 else 0.0
+
+
 class Progress:
     """A rich progress bar on a terminal, a plain line every few seconds elsewhere."""
 
@@ -170,6 +177,7 @@ class Simulation:
         self.wall_before_s = 0.0       # wall time of the run's earlier sessions (resume)
         self.rebuilt = False           # the last step ended with a rebuild (a checkpoint point)
         self.stop_signal: int | None = None
+        self.session_start_s = 0.0     # the simulated time this session started from (the ETA's base)
 
     def open_series(self, offsets: dict[str, int] | None = None) -> None:
         """Create the components' CSV series (or reopen them at a checkpoint's offsets)."""
@@ -285,6 +293,9 @@ class Simulation:
                   "left_domain": self.left_domain, "initial_counts": self.initial_counts,
                   "schedules": {k: [v.next_s, v.count] for k, v in self.schedules().items()},
                   "wall_s": self.wall_before_s + self._session_wall_s(),
+                  # the run's totals over all its sessions, for summary.json after a resume
+                  "phase_seconds": dict(self.timer.seconds),
+                  "neighbor_list_builds": self.nlist.builds, "preconditioner_builds": self.solver.builds,
                   "pvd": self.pvd.entries if self.pvd is not None else [],
                   "series": {k: v.offset for k, v in self.series.items()},
                   "components": {}}
@@ -322,6 +333,10 @@ class Simulation:
         for k, (next_s, count) in record["schedules"].items():
             self.schedules()[k].next_s, self.schedules()[k].count = next_s, count
         self.wall_before_s = record["wall_s"]
+        self.session_start_s = self.time_s
+        self.timer.seconds.update(record.get("phase_seconds", {}))
+        self.nlist.builds = record.get("neighbor_list_builds", 0)
+        self.solver.builds = record.get("preconditioner_builds", 0)
         for c in self.components:
             c.restore(arrays, record["components"][c.name])
         if self.pvd is not None:
@@ -393,11 +408,9 @@ class Simulation:
                                 f"t = {self.time_s:.4f} s; checkpoint {path}; resume with "
                                 f"'mpsfloe run --resume {self.out_dir}'"))
                     wall = self._session_wall_s()
-                    done = self.time_s - (self.last_checkpoint[1] if self.resumed_from else 0.0)
                     rate = self.steps / (self.wall_before_s + wall) if wall > 0 else 0.0
-                    eta = wall / done * (self.end_time_s - self.time_s) if done > 0 else 0.0
-                    bar.update(self.time_s, self.dts[-1], rate, self.particles.count,
-                               self.ppe_iterations[-1], eta)
+                    bar.update(self.time_s, self.dts[-1], rate, self.particles.count, self.ppe_iterations[-1],
+                               eta_s(wall, self.session_start_s, self.time_s, self.end_time_s))
                 if self.out_dir is not None and self.last_checkpoint[1] < self.time_s:
                     self.end_checkpoint()
                 self.wall_s = self.wall_before_s + self._session_wall_s()

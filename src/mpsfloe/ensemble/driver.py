@@ -17,6 +17,7 @@ import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
+import dask
 from mpsfloe.ensemble.member import run_member
 from mpsfloe.ensemble.pictures import dumps, write_html
 from mpsfloe.ensemble.plan import Member
@@ -24,6 +25,12 @@ from mpsfloe.ensemble.stats import ensemble_summary, members_csv
 from mpsfloe.output.files import atomic_write_text
 
 
+# Dask's own sampling, which would take 7-9 % of a core in the client and in every worker
+# while the members run: the stack profiler (every 10 ms), the system monitor (every
+# 0.5 s) and the event-loop tick check (every 20 ms)
+QUIET_DASK = {"distributed.worker.profile.enabled": False,
+              "distributed.admin.system-monitor.interval": "5s",
+              "distributed.admin.tick.interval": "1s"}
 WORKER_WAIT_S = 30.0   # how long a --scheduler cluster may take to show its first worker
 
 
@@ -67,6 +74,7 @@ def open_cluster(choice: ClusterChoice, members: int):
         slots = sum(client.nthreads().values())
         return client, None, choice.threads_per_worker, slots, \
             f"Dask scheduler {choice.scheduler}: {len(client.nthreads())} workers, {slots} threads"
+    dask.config.set(QUIET_DASK)   # passed on to the workers the LocalCluster starts
     cores = cores_available()
     workers = choice.workers or max(1, min(members, cores))
     threads = choice.threads_per_worker or max(1, cores // workers)
@@ -143,6 +151,11 @@ def _failure(member: Member, message: str) -> dict:
             "angles": {}}
 
 
+def _stop_like_ctrl_c(signum, frame):
+    """SIGTERM stops the ensemble as Ctrl-C does (a background run ignores SIGINT)."""
+    raise KeyboardInterrupt
+
+
 def run_ensemble(case_arg: str, members: list[Member], out: Path, choice: ClusterChoice,
                  progress: bool = True, stop_wait_s: float = 600.0) -> tuple[list[dict], bool, str]:
     """Run every member on Dask; (their records, interrupted by Ctrl-C, the cluster's description)."""
@@ -163,11 +176,12 @@ def run_ensemble(case_arg: str, members: list[Member], out: Path, choice: Cluste
     pending = {f for f, _ in by_key.values()}
     interrupted = False
     deadline = math.inf
+    previous = signal.signal(signal.SIGTERM, _stop_like_ctrl_c)
     try:
         while pending:
             try:
                 try:
-                    done, pending = wait(pending, timeout=1.0, return_when="FIRST_COMPLETED")
+                    done, pending = wait(pending, timeout=2.0, return_when="FIRST_COMPLETED")
                 except TimeoutError:
                     done = set()
                 for f in done:
@@ -200,9 +214,10 @@ def run_ensemble(case_arg: str, members: list[Member], out: Path, choice: Cluste
                 interrupted = True
                 deadline = time.time() + stop_wait_s
                 stop.set()
-                bar.line("Ctrl-C: stopping the members at their next checkpoint (Ctrl-C again to "
+                bar.line("stopping the members at their next checkpoint (Ctrl-C again to "
                          "leave them to it)")
     finally:
+        signal.signal(signal.SIGTERM, previous)
         bar.close()
         for f in pending:
             member = by_key[f.key][1]

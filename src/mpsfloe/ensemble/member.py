@@ -28,6 +28,7 @@ from mpsfloe.ensemble.plan import Member
 # exit status of `mpsfloe run` -> the member's status
 STATUS = {0: "done", 2: "failed", 3: "failed", 130: "interrupted", 143: "interrupted"}
 ANGLE_SAMPLES = 300   # the angle series in a record, decimated to at most this many samples
+POLL_S = 2.0          # how often a task looks at its member process and the stop event
 
 
 def _die_with_parent() -> None:
@@ -112,7 +113,7 @@ def _lock(path: Path, stop) -> int | None:
             if stop():
                 os.close(fd)
                 return None
-            time.sleep(0.5)
+            time.sleep(POLL_S)
 
 
 def run_member(case_arg: str, member: Member, out: str, threads: int | None, names: dict) -> dict:
@@ -150,7 +151,7 @@ def run_member(case_arg: str, member: Member, out: str, threads: int | None, nam
                 if not signalled and stop():
                     proc.send_signal(signal.SIGINT)   # one signal: it stops at its next checkpoint
                     signalled = True
-                time.sleep(0.5)
+                time.sleep(POLL_S)
         code = proc.returncode
         status = STATUS.get(code, "failed")
         if status == "done" and not finished(member):

@@ -1,5 +1,11 @@
-"""Parallel sparse kernels (CSR) for the pressure solver's V-cycle and CG."""
+"""Parallel sparse kernels (CSR) for the pressure solver's V-cycle and CG.
+
+Every kernel gives the same result, bit for bit, whatever NUMBA_NUM_THREADS: rows are
+independent, and the two sums (dot, cg_step) are taken over fixed blocks."""
+import numpy as np
 from numba import njit, prange
+
+BLOCK = 2048   # entries per block of a sum: 12 blocks for the reference dam break
 
 
 @njit(parallel=True, cache=True)
@@ -35,25 +41,44 @@ def residual(indptr, indices, data, b, x, out):
         out[i] = s
 
 
+@njit(cache=True)
+def _sum_blocks(partial):
+    """The blocks' partial sums added in block order."""
+    total = 0.0
+    for k in range(partial.shape[0]):
+        total += partial[k]
+    return total
+
+
 @njit(parallel=True, cache=True)
 def cg_step(alpha, p, Ap, x, r):
-    """x += alpha p, r -= alpha Ap (in place); returns ||r||^2 (one CG update, fused)."""
-    s = 0.0
-    for i in prange(x.shape[0]):
-        x[i] += alpha * p[i]
-        ri = r[i] - alpha * Ap[i]
-        r[i] = ri
-        s += ri * ri
-    return s
+    """x += alpha p, r -= alpha Ap (in place); returns ||r||^2 (one CG update, fused).
+    The sum runs over fixed blocks of BLOCK entries added in a fixed order, so it is the
+    same, bit for bit, with any number of threads."""
+    n = x.shape[0]
+    partial = np.empty((n + BLOCK - 1) // BLOCK)
+    for k in prange(partial.shape[0]):
+        s = 0.0
+        for i in range(k * BLOCK, min(n, (k + 1) * BLOCK)):
+            x[i] += alpha * p[i]
+            ri = r[i] - alpha * Ap[i]
+            r[i] = ri
+            s += ri * ri
+        partial[k] = s
+    return _sum_blocks(partial)
 
 
 @njit(parallel=True, cache=True)
 def dot(a, b):
-    """a . b."""
-    s = 0.0
-    for i in prange(a.shape[0]):
-        s += a[i] * b[i]
-    return s
+    """a . b, over fixed blocks added in a fixed order (the same with any thread count)."""
+    n = a.shape[0]
+    partial = np.empty((n + BLOCK - 1) // BLOCK)
+    for k in prange(partial.shape[0]):
+        s = 0.0
+        for i in range(k * BLOCK, min(n, (k + 1) * BLOCK)):
+            s += a[i] * b[i]
+        partial[k] = s
+    return _sum_blocks(partial)
 
 
 @njit(parallel=True, cache=True)

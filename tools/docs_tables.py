@@ -1,0 +1,197 @@
+"""Write the measured tables of README.md and docs/validation.md from docs/img/results.json.
+
+`mpsfloe validate` writes results.json; this script (`make docs`) turns it into the
+tables between the markers
+
+    <!-- generated from docs/img/results.json: NAME -->
+    ...
+    <!-- end generated -->
+
+so that no number in them can drift from the measurement. `--check` rewrites nothing
+and exits with status 1, naming the stale block, if a file differs from what it would
+write (a test runs it in CI).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "img" / "results.json"
+BLOCK = re.compile(r"(<!-- generated from docs/img/results\.json: (?P<name>[a-z_]+) -->\n)(?P<body>.*?)"
+                   r"(<!-- end generated -->)", re.S)
+
+
+def pct(x: float, digits: int = 1) -> str:
+    return f"{100 * x:+.{digits}f} %"
+
+
+def span(values, digits: int = 1) -> str:
+    lo, hi = min(values), max(values)
+    return pct(lo, digits) if round(lo, 3 + digits) == round(hi, 3 + digits) else \
+        f"{pct(lo, digits)} to {pct(hi, digits)}"
+
+
+def wave_depth_m() -> tuple[float, float]:
+    """The still-water depth at the paddle and the paddle's x of the built-in solitary_wave case."""
+    case = tomllib.loads((ROOT / "src" / "mpsfloe" / "cases" / "solitary_wave.toml").read_text())
+    return case["wavemaker"]["depth_m"], case["wavemaker"]["x_m"]
+
+
+def hydrostatic_rows(h: dict) -> dict:
+    H = h["depth_m"]
+    mid = [e for e, y in zip(h["pressure_rel_error"], h["bin_centres_m"]) if 0.1 * H < y < 0.7 * H]
+    return {"bands": span(mid), "bed": pct(h["bottom_wall_Pa"] / h["bottom_exact_Pa"] - 1),
+            "rms": f"{h['final_rms_speed_m_s']:.3f} m/s", "max": f"{h['max_speed_m_s']:.2f} m/s"}
+
+
+def dam_rows(dams: list[dict]) -> list[tuple[str, str, str]]:
+    out = []
+    for r in dams:
+        T, e = r["T_ref"], r["rel_error"]
+        late = [x for t, x in zip(T, e) if t >= 1.8]
+        early = [x for t, x in zip(T, e) if 0.85 <= t < 1.8]
+        out.append((f"L/d = {r['L_over_d']:g}", span(early), span(late),
+                    f"within {100 * r['rel_error_after_offset_max']:.1f} % at dT = {r['release_offset_T']:g}"))
+    return out
+
+
+def crest_speed_m_s(crests: dict) -> float:
+    """Least-squares slope of gauge position against crest arrival time."""
+    xs = [c["x_m"] for c in crests.values()]
+    ts = [c["time_s"] for c in crests.values()]
+    n = len(xs)
+    tm, xm = sum(ts) / n, sum(xs) / n
+    return sum((t - tm) * (x - xm) for t, x in zip(ts, xs)) / sum((t - tm) ** 2 for t in ts)
+
+
+def readme_validation(res: dict) -> str:
+    h = hydrostatic_rows(res["hydrostatic"])
+    dams = dam_rows(res["dam_break"])
+    ch = res["channel"]
+    depth, paddle_x = wave_depth_m()
+    sol = res["waves"]["solitary"]
+    far = {k: c for k, c in sol["crests"].items() if 1.0 - 1e-9 <= c["x_m"] - paddle_x <= 2.0 + 1e-9}
+    sol_err = ", ".join(pct(c["crest_m"] / sol["height_m"] - 1) for c in far.values())
+    c_theory = math.sqrt(9.81 * (depth + sol["height_m"]))
+    cn = res["waves"]["cnoidal"]
+    first = min(cn["crests"].values(), key=lambda c: c["x_m"])
+    rows = [
+        ("n0, lambda on the lattice", "6.5397 / 1.3884, 18.9764 / 2.4485", "to 1e-4"),
+        ("Laplacian of x^2 + y^2, gradient of a linear field", "4, the slope", "to 1e-9"),
+        (f"hydrostatic pressure, 0.1 H < y < 0.7 H (d = {res['hydrostatic']['spacing_m'] * 100:g} cm, "
+         "time average)", "rho g (H - y)", h["bands"]),
+        ("bed pressure", "rho g (H + d/2)", h["bed"]),
+        ("spurious speed in still water, standard scheme", "0 (the reference C++ code: 0.094-0.106 m/s rms)",
+         f"{h['rms']} rms at the end, {h['max']} at most"),
+        *[(f"dam-break front, 0.85 <= T < 1.8, {label}", "Martin & Moyce (1952)", f"{early} (ahead)")
+          for label, early, _, _ in dams],
+        *[(f"dam-break front, T >= 1.8, {label}", "Martin & Moyce (1952)", f"{late}")
+          for label, _, late, _ in dams],
+        *[(f"dam-break front with one start-time offset, T >= 0.8, {label}", "Martin & Moyce (1952)", off)
+          for label, _, _, off in dams],
+        ("floe draft at d = 1 cm and 0.5 cm", "3.64 cm", "within 0.3 d"),
+        ("free flight of a spinning floe", "x0 + v t + g t^2/2, theta0 + omega t", "to 1e-9"),
+        ("wave theory: Goring stroke, cnoidal limits m -> 0 and m -> 1, Biesel, dispersion", "closed forms",
+         "to 1e-3 or better"),
+        (f"channel discharge at mid-channel (d = {ch['spacing_m'] * 100:g} cm)",
+         f"U h = {ch['target_discharge_m2_s']:.3g} m²/s", pct(ch["discharge_m2_s"] / ch["target_discharge_m2_s"] - 1)),
+        ("depth upstream of the weir (0.5 s running mean)", f"{ch['target_depth_m']:g} m ± d",
+         f"{ch['depth_running_min_m']:.3f}-{ch['depth_running_max_m']:.3f} m"),
+        (f"solitary wave crest 1-2 m from the paddle (H = {sol['height_m']:g} m, h = {depth:g} m)",
+         "H ± 10 %; crest speed sqrt(g (h + H)) ± 10 %",
+         f"{sol_err}; speed {pct(crest_speed_m_s(sol['crests']) / c_theory - 1)}"),
+        (f"single cnoidal wave (H = {cn['height_m']:g} m), first gauge", "H ± 15 %",
+         pct(first["crest_m"] / cn["height_m"] - 1)),
+        ("paddle stroke", "integral of c eta / (h + eta)", "to 1e-3"),
+    ]
+    lines = ["| check | reference | result |", "|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    return "\n".join(lines) + "\n"
+
+
+def validation_measured(res: dict) -> str:
+    h = res["hydrostatic"]
+    lines = [f"Hydrostatic tank, d = {h['spacing_m'] * 100:g} cm, H = {h['depth_m']:g} m, the time-averaged "
+             "pressure in 3 d bands against rho g (H - y):", "",
+             "| band centre y (m) | " + " | ".join(f"{y:.3f}" for y in h["bin_centres_m"]) + " |",
+             "|---" * (len(h["bin_centres_m"]) + 1) + "|",
+             "| error | " + " | ".join(pct(e) for e in h["pressure_rel_error"]) + " |", "",
+             f"Bed wall row {h['bottom_wall_Pa']:.0f} Pa against {h['bottom_exact_Pa']:.0f} Pa "
+             f"({pct(h['bottom_wall_Pa'] / h['bottom_exact_Pa'] - 1)}); largest fluid speed "
+             f"{h['max_speed_m_s']:.2f} m/s, rms {h['final_rms_speed_m_s']:.3f} m/s at the end.", "",
+             "Dam-break front against Martin & Moyce (1952), relative error (positive: ahead):", ""]
+    dams = res["dam_break"]
+    T = dams[0]["T_ref"]
+    lines += ["| T | " + " | ".join(f"{t:g}" for t in T) + " |", "|---" * (len(T) + 1) + "|"]
+    for r in dams:
+        lines.append(f"| L/d = {r['L_over_d']:g} ({r['particles']} particles) | "
+                     + " | ".join(pct(e) for e in r["rel_error"]) + " |")
+    lines.append("")
+    depth, paddle_x = wave_depth_m()
+    lines += ["Waves from the piston (h = {:g} m): crest height and arrival at each gauge:".format(depth), "",
+              "| wave | requested H | " + " | ".join(
+                  f"{c['x_m'] - paddle_x:g} m" for c in res["waves"]["solitary"]["crests"].values())
+              + " | crest speed | stroke |",
+              "|---" * (len(res["waves"]["solitary"]["crests"]) + 4) + "|"]
+    for key, w in res["waves"].items():
+        speed = crest_speed_m_s(w["crests"])
+        cells = " | ".join(f"{c['crest_m']:.4f} m ({pct(c['crest_m'] / w['height_m'] - 1)}), {c['time_s']:.2f} s"
+                           for c in w["crests"].values())
+        lines.append(f"| {key} | {w['height_m']:g} m | {cells} | {speed:.3f} m/s "
+                     f"(sqrt(g (h + H)) {math.sqrt(9.81 * (depth + w['height_m'])):.3f}) | {w['stroke_m']:.4f} m |")
+    ch = res["channel"]
+    lines += ["", f"Open channel (d = {ch['spacing_m'] * 100:g} cm): discharge {ch['discharge_m2_s']:.4f} m²/s "
+              f"against {ch['target_discharge_m2_s']:.4f} ({pct(ch['discharge_m2_s'] / ch['target_discharge_m2_s'] - 1)}); "
+              f"mean depth {ch['depth_mean_m']:.4f} m against {ch['target_depth_m']:g} m; {ch['removed']} particles "
+              f"removed by the sink, {ch['particle_count_min']}-{ch['particle_count_max']} in the channel."]
+    return "\n".join(lines) + "\n"
+
+
+TARGETS = {"validation": (ROOT / "README.md", readme_validation),
+           "measured": (ROOT / "docs" / "validation.md", validation_measured)}
+
+
+def render(path: Path, res: dict) -> str:
+    text = path.read_text()
+
+    def fill(m):
+        name = m.group("name")
+        if name not in TARGETS or TARGETS[name][0] != path:
+            raise SystemExit(f"{path}: unknown generated block '{name}'")
+        return m.group(1) + TARGETS[name][1](res) + m.group(4)
+    return BLOCK.sub(fill, text)
+
+
+def _name(path: Path) -> str:
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--check", action="store_true", help="only check that the tables are current")
+    args = p.parse_args(argv)
+    res = json.loads(RESULTS.read_text())
+    stale = []
+    for path in sorted({t[0] for t in TARGETS.values()}):
+        new = render(path, res)
+        if new != path.read_text():
+            stale.append(path)
+            if not args.check:
+                path.write_text(new)
+    if args.check and stale:
+        print("stale generated tables in " + ", ".join(_name(p) for p in stale)
+              + ": run 'make docs'", file=sys.stderr)
+        return 1
+    if not args.check:
+        print("updated " + (", ".join(_name(p) for p in stale) or "nothing"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
