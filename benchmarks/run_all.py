@@ -5,15 +5,20 @@ column in a 1.0 m x 0.6 m tank at d = 2.5 mm (about 20,000 fluid particles),
 simulated from 0 to 0.2 s; dam_break_refined the same with mps.scheme = "refined".
 bodies_*: the body module's cost. channel: the
 open_channel case at d = 4 mm (about 21,000 particles) with inflow, weir and sink,
-whose `boundaries` phase is the cost of the inflow and outflow. Prints a table, then
-one JSON object as the last line.
+whose `boundaries` phase is the cost of the inflow and outflow. shared_machine: the
+start of the reference dam break run as `mpsfloe run` alone, then twice at once, each
+choosing its threads by the load (mpsfloe.threads): the speed of each against alone.
+Prints one table, then one JSON object as the last line.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import mpsfloe  # noqa: F401  (thread settings before numpy)
 from mpsfloe.config import load_case
@@ -70,23 +75,79 @@ BENCHES = {
 }
 
 
+SHARED = ("dam_break", ["particles.spacing_m=0.0025"], 0.05)
+
+
+def _cli_runs(count: int, out: Path) -> list[dict]:
+    """`count` runs of SHARED started at once as mpsfloe processes; their summaries."""
+    name, overrides, end = SHARED
+    procs = []
+    for k in range(count):
+        args = [sys.executable, "-m", "mpsfloe", "run", name, "--out", str(out / f"run{k}"), "--overwrite",
+                "--quiet", "--no-report", "--end-time", str(end)]
+        for o in overrides:
+            args += ["--set", o]
+        procs.append(subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
+    summaries = []
+    for k, p in enumerate(procs):
+        _, err = p.communicate()
+        if p.returncode != 0:
+            raise RuntimeError(f"shared_machine run {k} failed: {err}")
+        summaries.append(json.loads((out / f"run{k}" / "summary.json").read_text()))
+    return summaries
+
+
+def bench_shared() -> dict:
+    """ms/step of a run alone and of two runs started at once (each against alone)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        _cli_runs(1, Path(tmp))                     # compile and cache the kernels
+        alone = _cli_runs(1, Path(tmp))[0]
+        pair = _cli_runs(2, Path(tmp))
+    return {"bench": "shared_machine", "ms_per_step_alone": alone["ms_per_step"],
+            "threads_alone": alone["threads"]["final"],
+            "ms_per_step_together": [s["ms_per_step"] for s in pair],
+            "threads_together": [s["threads"]["final"] for s in pair],
+            "speed_vs_alone": [alone["ms_per_step"] / s["ms_per_step"] for s in pair]}
+
+
+def table(rows: list[dict], shared: dict | None) -> str:
+    """The benchmarks as one table (ms per step by phase, PPE iterations, throughput)."""
+    head = ("bench", "particles", "steps", "wall s", "ms/step", "search", "kernels", "assembly", "solve",
+            "bodies", "bound.", "PPE it", "p-steps/s")
+    lines = [" | ".join(f"{h:>9s}" if i else f"{h:18s}" for i, h in enumerate(head))]
+    for r in rows:
+        cells = [f"{r['bench']:18s}", f"{r['particles']:9d}", f"{r['steps']:9d}", f"{r['wall_s']:9.1f}",
+                 f"{r['ms_per_step']:9.1f}", *(f"{r[k]:9.1f}" for k in ("ms_search", "ms_kernels", "ms_assembly",
+                                                                       "ms_solve", "ms_bodies")),
+                 f"{r['ms_boundaries']:9.2f}", f"{r['ppe_iterations_mean']:9.1f}", f"{r['particle_steps_per_s']:9.3g}"]
+        lines.append(" | ".join(cells))
+    if shared is not None:
+        lines.append(f"shared_machine: alone {shared['ms_per_step_alone']:.1f} ms/step on "
+                     f"{shared['threads_alone']} threads; two at once "
+                     + ", ".join(f"{m:.1f} ms/step on {t} thread{'s' if t > 1 else ''} ({v:.2f} x alone)"
+                                 for m, t, v in zip(shared["ms_per_step_together"], shared["threads_together"],
+                                                    shared["speed_vs_alone"])))
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--only", choices=sorted(BENCHES), action="append")
+    p.add_argument("--only", choices=sorted([*BENCHES, "shared_machine"]), action="append")
     args = p.parse_args(argv)
-    rows = []
-    for key in args.only or BENCHES:
+    rows, shared = [], None
+    for key in args.only or [*BENCHES, "shared_machine"]:
+        if key == "shared_machine":
+            shared = bench_shared()
+            continue
         name, overrides, end = BENCHES[key]
         r = bench_case(name, overrides, end)
         r["bench"] = key
         rows.append(r)
-        print(f"{key:16s} N={r['particles']:6d} steps={r['steps']:5d} wall={r['wall_s']:7.1f} s "
-              f"ms/step={r['ms_per_step']:6.1f} (search {r['ms_search']:.1f}, kernels {r['ms_kernels']:.1f}, "
-              f"assembly {r['ms_assembly']:.1f}, solve {r['ms_solve']:.1f}, bodies {r['ms_bodies']:.1f}, "
-              f"boundaries {r['ms_boundaries']:.2f}) "
-              f"PPE it {r['ppe_iterations_mean']:.1f}  {r['particle_steps_per_s']:.3g} particle-steps/s",
-              file=sys.stderr, flush=True)
-    print(json.dumps(rows[0] if len(rows) == 1 else {"benchmarks": rows, **rows[0]}))
+        print(f"{key}: {r['wall_s']:.1f} s", file=sys.stderr, flush=True)
+    print(table(rows, shared), flush=True)
+    record = rows[0] if rows else {}
+    print(json.dumps({**record, "benchmarks": rows, "shared_machine": shared} if len(rows) != 1 or shared
+                     else record))
     return 0
 
 

@@ -35,6 +35,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
     run.add_argument("--continue", dest="continue_run", action="store_true",
                      help="if --out holds a run of this case, resume it; else start one ('make run')")
+    run.add_argument("--threads", type=int, metavar="N",
+                     help="threads to run on (default: the cores other processes leave free, "
+                          "looked at again every few seconds; also MPSFLOE_THREADS)")
     run.add_argument("--quiet", action="store_true", help="no progress display")
     run.add_argument("--no-report", action="store_true", help="skip the report at the end of the run")
     rep = sub.add_parser("report", help="analyse a run: modes.csv, pictures, animation, report.html")
@@ -167,7 +170,20 @@ def cmd_ensemble(args) -> int:
     return 0
 
 
+def _thread_share(option):
+    """The run's ThreadShare; NUMBA_NUM_THREADS set to its largest count before numba loads."""
+    import os
+    from mpsfloe.threads import ThreadsError, ThreadShare, cores_available, requested_threads
+    try:
+        fixed, _ = requested_threads(option)
+    except ThreadsError as exc:
+        raise CaseError(str(exc)) from None
+    os.environ["NUMBA_NUM_THREADS"] = str(fixed or cores_available())
+    return ThreadShare(fixed)
+
+
 def cmd_run(args) -> int:
+    threads = _thread_share(args.threads)
     from mpsfloe.checkpoint import CheckpointError
     from mpsfloe.simulation import RunError, RunInterrupted, Simulation, prepare_run_dir
     if (args.case is None) == (args.resume is None):
@@ -203,6 +219,7 @@ def cmd_run(args) -> int:
               f"to t = {sim.end_time_s:g} s -> {out}", flush=True)
     for w in sim.geometry.warnings:
         print(f"warning: {w}", file=sys.stderr)
+    sim.threads = threads
     try:
         summary = sim.run(progress=not args.quiet)
     except RunError as exc:

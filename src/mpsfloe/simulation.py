@@ -30,6 +30,7 @@ from mpsfloe.pressure import PressureSolveError, PressureSolver
 from mpsfloe.scheme import Scheme
 from mpsfloe.state import ARRAY_FIELDS, KIND_NAMES, Particles
 from mpsfloe.step import PhaseTimer, advance, moving_mask
+from mpsfloe.threads import ThreadShare
 from mpsfloe.watchdog import Watchdog, expected_speed_m_s
 
 __all__ = ["RunError", "RunInterrupted", "Simulation", "prepare_run_dir"]
@@ -79,6 +80,11 @@ class Schedule:
         """Advance until the next time lies after t_s."""
         while self.due(t_s):
             self.advance()
+
+
+def _say(line: str | None) -> None:
+    if line:
+        print(f"mpsfloe: {line}", file=sys.stderr, flush=True)
 
 
 def eta_s(session_wall_s: float, session_start_s: float, time_s: float, end_time_s: float) -> float:
@@ -177,6 +183,7 @@ class Simulation:
         self.wall_before_s = 0.0       # wall time of the run's earlier sessions (resume)
         self.rebuilt = False           # the last step ended with a rebuild (a checkpoint point)
         self.stop_signal: int | None = None
+        self.threads: ThreadShare | None = None   # the run's share of the cores (cli); None: numba's default
         self.session_start_s = 0.0     # the simulated time this session started from (the ETA's base)
 
     def open_series(self, offsets: dict[str, int] | None = None) -> None:
@@ -386,6 +393,8 @@ class Simulation:
         handlers = {}
         if self.out_dir is not None and threading.current_thread() is threading.main_thread():
             handlers = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+        if self.threads is not None:
+            _say(self.threads.start())
         bar = Progress(self.end_time_s, progress, self.case.case.name)
         self._t0 = self._last_checkpoint_wall = time.perf_counter()
         try:
@@ -399,6 +408,8 @@ class Simulation:
                     for schedule in sorted(self.active_schedules()):
                         if self.samples[schedule].due(self.time_s):
                             self.sample(schedule)
+                    if self.rebuilt and self.threads is not None:
+                        _say(self.threads.maybe_adjust())
                     if self.out_dir is not None and self.rebuilt and self._checkpoint_due():
                         self.checkpoints.skip_past(self.time_s)
                         path = self.write_checkpoint()
@@ -496,5 +507,7 @@ class Simulation:
             "gauge_samples": self.samples["gauges"].count if "gauges" in self.active_schedules() else 0,
             "inflow": self.inflow.summary() if self.inflow is not None else None,
             "paddle": self.paddle.summary() if self.paddle is not None else None,
+            "threads": ({"final": self.threads.threads, "fixed": self.threads.fixed, "changes": self.threads.changes}
+                        if self.threads is not None else None),
             "kind_codes": {str(k): v for k, v in KIND_NAMES.items()},
         }
