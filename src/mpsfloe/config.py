@@ -554,11 +554,16 @@ def validate_case(data: dict, source: str) -> Case:
         raise CaseError(f"case file '{source}': {first}{more}") from None
 
 
-def load_case_data(data: dict, source: str, overrides: list[str] = ()) -> Case:
-    """Validate a case given as a dict (e.g. a run's case.json), after overrides."""
+def apply_overrides(data: dict, overrides: list[str]) -> None:
+    """Apply --set KEY.PATH=VALUE items to a case dict, in order."""
     for text in overrides:
         keys, value = parse_override(text)
         apply_override(data, keys, value, text)
+
+
+def load_case_data(data: dict, source: str, overrides: list[str] = ()) -> Case:
+    """Validate a case given as a dict (e.g. a run's case.json), after overrides."""
+    apply_overrides(data, overrides)
     return validate_case(data, source)
 
 
@@ -571,9 +576,7 @@ def load_case(name_or_path: str, overrides: list[str] = ()) -> tuple[Case, dict]
         raise CaseError(f"case file '{path}': not valid TOML: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise CaseError(f"case file '{path}': cannot be read: {exc}") from None
-    for text in overrides:
-        keys, value = parse_override(text)
-        apply_override(data, keys, value, text)
+    apply_overrides(data, overrides)
     wave_file = data.get("wavemaker", {}).get("file") if isinstance(data.get("wavemaker"), dict) else None
     if isinstance(wave_file, str) and not Path(wave_file).is_absolute():
         data["wavemaker"]["file"] = str((path.parent / wave_file).resolve())  # relative to the case file

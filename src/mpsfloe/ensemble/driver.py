@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 import signal
 import sys
 import time
@@ -23,6 +22,7 @@ from mpsfloe.ensemble.pictures import dumps, write_html
 from mpsfloe.ensemble.plan import Member
 from mpsfloe.ensemble.stats import ensemble_summary, members_csv
 from mpsfloe.output.files import atomic_write_text
+from mpsfloe.threads import cores_available
 
 
 # Dask's own sampling, which would take 7-9 % of a core in the client and in every worker
@@ -43,14 +43,6 @@ class ClusterChoice:
     scheduler: str | None = None
     workers: int | None = None
     threads_per_worker: int | None = None
-
-
-def cores_available() -> int:
-    """The cores this process may run on (its CPU affinity)."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
 
 
 def open_cluster(choice: ClusterChoice, members: int):
