@@ -1,5 +1,5 @@
 """The operator that is solved: the assembled PPE, its CSR fill, the solvers, and the
-small kernels of the step (collision, neighbourhood minimum, viscous term)."""
+small kernels of the step (collision, neighbourhood minimum, viscous term, SPS strain rate)."""
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -8,7 +8,7 @@ from mpsfloe.config import load_case
 from mpsfloe.kernels.collision import collide, dynamic_stabilisation
 from mpsfloe.kernels.neighbors import NeighborList
 from mpsfloe.kernels.operators import (lattice_constants, neighborhood_minimum, number_density,
-                                       viscous_gravity_acceleration, weight)
+                                       strain_rate_magnitude, viscous_gravity_acceleration, weight)
 from mpsfloe.pressure import PressureSolver, assemble_ppe
 from mpsfloe.simulation import Simulation
 from mpsfloe.state import (DUMMY, FACING, FLUID, INFLOW_WALL, MOVES, THIN_WALL, UNKNOWN, WALL,
@@ -214,13 +214,73 @@ def test_viscous_term_of_a_parabolic_shear_is_exact():
     nl = NeighborList(pos.min(axis=0) - d, np.ptp(pos, axis=0) + 2 * d, 3.7 * d, 0.6 * d)
     nl.build(pos)
     n0, lam = lattice_constants(3.1)
-    acc = viscous_gravity_acceleration(pos, vel, roles(kind), np.full(len(pos), -1, np.int32),
-                                       nl.ptr, nl.idx, 3.1 * d, n0, lam * d * d, nu, 0.0, -9.81)
+    body = np.full(len(pos), -1, np.int32)
+    acc = viscous_gravity_acceleration(pos, vel, roles(kind), body, nl.ptr, nl.idx, 3.1 * d, n0,
+                                       lam * d * d, nu, np.zeros(len(pos)), 0.0, -9.81)
     centre = np.hypot(pos[:, 0], pos[:, 1]) < 5 * d
     assert np.abs(acc[centre, 0] - 2 * nu * a).max() < 1e-9
     assert np.abs(acc[centre, 1] + 9.81).max() < 1e-9
     walls = roles(np.full(3, WALL, np.int8))
     assert not (walls & MOVES).any()
+    # an eddy viscosity adds to the molecular one particle by particle
+    nu_t = np.full(len(pos), 2e-3)
+    acc = viscous_gravity_acceleration(pos, vel, roles(kind), body, nl.ptr, nl.idx, 3.1 * d, n0,
+                                       lam * d * d, nu, nu_t, 0.0, -9.81)
+    assert np.abs(acc[centre, 0] - 2 * (nu + 2e-3) * a).max() < 1e-9
+
+
+def _lattice():
+    d = 0.01
+    g = np.arange(-10, 11) * d
+    X, Y = np.meshgrid(g, g)
+    pos = np.column_stack([X.ravel(), Y.ravel()])
+    nl = NeighborList(pos.min(axis=0) - d, np.ptp(pos, axis=0) + 2 * d, 2.7 * d, 0.6 * d)
+    nl.build(pos)
+    return d, pos, nl, np.hypot(pos[:, 0], pos[:, 1]) < 6 * d
+
+
+@pytest.mark.parametrize("a", [0.5, -3.0])
+def test_sps_strain_rate_is_exact_for_a_uniform_shear_and_zero_for_a_rotation(a):
+    """|S| = sqrt(2 S:S): a uniform shear u = (a y, 0) has |S| = |a|, so nu_t = (C_s Delta)^2 |a|;
+    a rigid rotation u = (-W y, W x) has S = 0, so nu_t = 0 (on the ideal lattice, to round-off)."""
+    d, pos, nl, centre = _lattice()
+    kind = np.full(len(pos), FLUID, np.int8)
+    body = np.full(len(pos), -1, np.int32)
+    n0, _ = lattice_constants(2.1)
+    shear = np.column_stack([a * pos[:, 1], np.zeros(len(pos))])
+    s = strain_rate_magnitude(pos, shear, roles(kind), body, nl.ptr, nl.idx, 2.1 * d, n0)
+    assert np.abs(s[centre] - abs(a)).max() < 1e-9
+    spin = np.column_stack([-a * pos[:, 1], a * pos[:, 0]])
+    s = strain_rate_magnitude(pos, spin, roles(kind), body, nl.ptr, nl.idx, 2.1 * d, n0)
+    assert np.abs(s[centre]).max() < 1e-9
+    # pure extension u = (a x, -a y): S = diag(a, -a), |S| = 2 |a|
+    ext = np.column_stack([a * pos[:, 0], -a * pos[:, 1]])
+    s = strain_rate_magnitude(pos, ext, roles(kind), body, nl.ptr, nl.idx, 2.1 * d, n0)
+    assert np.abs(s[centre] - 2 * abs(a)).max() < 1e-9
+    # body particles and walls get none
+    kind[:5] = WALL
+    body[5:10] = 0
+    s = strain_rate_magnitude(pos, shear, roles(kind), body, nl.ptr, nl.idx, 2.1 * d, n0)
+    assert not s[:10].any()
+
+
+def test_sps_in_a_run_writes_nu_t_and_bad_constants_are_refused(tmp_path):
+    """fluid.turbulence = "sps" fills turbulent_viscosity in the VTU (zero in water at rest
+    with no shear; positive in the dam break), and the constant is checked."""
+    import meshio
+    from mpsfloe.cli import main
+    from mpsfloe.config import CaseError
+    out = tmp_path / "db"
+    assert main(["run", "dam_break", "--out", str(out), "--quiet", "--no-report", "--set", "particles.spacing_m=0.02",
+                 "--set", 'fluid.turbulence="sps"', "--end-time", "0.05"]) == 0
+    last = sorted(out.glob("particles_*.vtu"))[-1]
+    nu_t = meshio.read(last).point_data["turbulent_viscosity"]
+    assert nu_t.max() > 0 and np.isfinite(nu_t).all()
+    # (C_s d)^2 = 4e-6 m^2: a strain rate below 2,500 1/s (a squared length missing would give 0.2)
+    assert nu_t.max() < 1e-2
+    for bad in ("fluid.smagorinsky_constant=0.0", "fluid.smagorinsky_constant=0.6", 'fluid.turbulence="les"'):
+        with pytest.raises(CaseError, match="fluid"):
+            load_case("dam_break", [bad])
 
 
 def test_thin_plate_is_coupled_only_to_its_wet_side():

@@ -71,9 +71,15 @@ class ParticlesCfg(Strict):
 
 
 class FluidCfg(Strict):
+    """turbulence = "sps": the sub-particle-scale eddy viscosity nu_t = (C_s Delta)^2 |S|
+    (Gotoh, Shibahara & Sakai 2001, the seed's turbulence model) is added to the
+    molecular viscosity; C_s = smagorinsky_constant, Delta = filter_width_d * d."""
     density_kg_m3: Positive = 1000.0
     kinematic_viscosity_m2_s: NonNegative = 1.0e-6
     gravity_m_s2: Annotated[float, Field(strict=True, ge=0, le=100, allow_inf_nan=False)] = 9.81
+    turbulence: Literal["none", "sps"] = "none"
+    smagorinsky_constant: Annotated[float, Field(strict=True, gt=0, le=0.5, allow_inf_nan=False)] = 0.1
+    filter_width_d: Annotated[float, Field(strict=True, gt=0, le=5, allow_inf_nan=False)] = 1.0
 
 
 class MPSCfg(Strict):

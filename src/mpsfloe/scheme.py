@@ -31,28 +31,39 @@ import numpy as np
 from mpsfloe.kernels.collision import collide, dynamic_stabilisation
 from mpsfloe.kernels.operators import (LAPLACIAN_HIGHER_ORDER, LAPLACIAN_STANDARD, divergence_vector,
                                        gradient_scalar, neighborhood_minimum,
-                                       number_density_rate, viscous_gravity_acceleration)
+                                       number_density_rate, strain_rate_magnitude,
+                                       viscous_gravity_acceleration)
 from mpsfloe.model import Model
 from mpsfloe.state import SURFACE
 
 
 # -- predictor -----------------------------------------------------------------------
 class ExplicitPredictor:
-    """u* = u + dt (nu <lap u> + g) for the particles that move (seed eq. 1, explicit part),
-    with the standard Laplacian at re_lap."""
+    """u* = u + dt ((nu + nu_t) <lap u> + g) for the particles that move (seed eq. 1,
+    explicit part), with the standard Laplacian at re_lap. With fluid.turbulence = "sps"
+    nu_t = (C_s Delta)^2 |S| from the fluid's strain rate (kernels.operators), stored in
+    the particles (turbulent_viscosity_m2_s, written to the VTU); else nu_t = 0."""
 
-    def __init__(self, model: Model):
+    def __init__(self, model: Model, smagorinsky_length_m: float | None = None):
         self.m = model
+        self.sps_length_m = smagorinsky_length_m   # C_s Delta, None without turbulence
 
     @classmethod
     def from_case(cls, case, model: Model):
+        f = case.fluid
+        if f.turbulence == "sps":
+            return cls(model, f.smagorinsky_constant * f.filter_width_d * case.particles.spacing_m)
         return cls(model)
 
     def acceleration(self, s, role, nlist) -> np.ndarray:
         m = self.m
+        if self.sps_length_m is not None:
+            strain = strain_rate_magnitude(s.pos_m, s.vel_m_s, role, s.body, nlist.ptr, nlist.idx,
+                                           m.re_nd_m, m.n0_nd)
+            s.turbulent_viscosity_m2_s = self.sps_length_m ** 2 * strain
         return viscous_gravity_acceleration(s.pos_m, s.vel_m_s, role, s.body, nlist.ptr, nlist.idx,
                                             m.re_lap_m, m.n0_lap, m.lambda_lap_m2, m.nu_m2_s,
-                                            m.gravity_m_s2[0], m.gravity_m_s2[1])
+                                            s.turbulent_viscosity_m2_s, m.gravity_m_s2[0], m.gravity_m_s2[1])
 
 
 # -- regulariser -----------------------------------------------------------------------

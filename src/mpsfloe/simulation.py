@@ -36,7 +36,7 @@ from mpsfloe.watchdog import Watchdog, expected_speed_m_s
 __all__ = ["RunError", "RunInterrupted", "Simulation", "prepare_run_dir"]
 
 RUN_MARKERS = ("summary.json", "case.json", "particles.pvd")
-CHECKPOINT_VERSION = 2
+CHECKPOINT_VERSION = 3
 
 
 def _join(parts: list[Particles]) -> Particles:

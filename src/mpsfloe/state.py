@@ -78,7 +78,8 @@ class Particles:
     normal_m: (N, 2) the outward unit normal of a wall particle's face (towards the
     open space nearest to it; zero for fluid, bodies and dummies); solid: (N,) int16,
     the obstacle a wall particle belongs to (the case's solid index, then the paddle
-    and the inflow block; -1 for none), for body contact.
+    and the inflow block; -1 for none), for body contact; turbulent_viscosity_m2_s:
+    (N,) the SPS eddy viscosity nu_t of the last predictor (zero without turbulence).
 
     The set grows (inflow rows) and shrinks (sinks) only in `rebuild`, which the
     simulation calls every few steps together with the re-sort by cell, so adding and
@@ -97,6 +98,7 @@ class Particles:
     mover: np.ndarray
     normal_m: np.ndarray
     solid: np.ndarray
+    turbulent_viscosity_m2_s: np.ndarray
     next_id: int = field(default=0)
 
     @property
@@ -121,6 +123,7 @@ class Particles:
             mover=np.zeros(n, np.int8) if mover is None else np.ascontiguousarray(mover, dtype=np.int8),
             normal_m=np.zeros((n, 2)) if normal_m is None else np.ascontiguousarray(normal_m, dtype=np.float64),
             solid=np.full(n, -1, np.int16) if solid is None else np.ascontiguousarray(solid, dtype=np.int16),
+            turbulent_viscosity_m2_s=np.zeros(n),
             next_id=first_id + n,
         )
 
@@ -166,4 +169,5 @@ class Particles:
 
 
 ARRAY_FIELDS = ("pos_m", "vel_m_s", "pressure_Pa", "number_density",
-                "density_kg_m3", "kind", "body", "id", "offset_m", "mover", "normal_m", "solid")
+                "density_kg_m3", "kind", "body", "id", "offset_m", "mover", "normal_m", "solid",
+                "turbulent_viscosity_m2_s")

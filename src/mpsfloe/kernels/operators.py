@@ -159,8 +159,10 @@ def neighborhood_minimum(pos_m, phi, ptr, idx, re_m, role):
 
 @njit(parallel=True, cache=True)
 def viscous_gravity_acceleration(pos_m, vel_m_s, role, body, ptr, idx, re_m, n0, lambda_m2,
-                                 nu_m2_s, g_x, g_y):
-    """a_i = nu <lap u>_i + g for the particles that MOVE (the explicit part of eq. 1).
+                                 nu_m2_s, nu_t_m2_s, g_x, g_y):
+    """a_i = (nu + nu_t,i) <lap u>_i + g for the particles that MOVE (the explicit part of
+    eq. 1; nu_t the SPS eddy viscosity, zero without turbulence, in the usual MPS form
+    that takes it as locally uniform).
 
     Fixed and driven particles get zero: their motion is prescribed. Pairs inside
     one rigid body are left out: a rigid body has no internal shear, and those
@@ -172,9 +174,10 @@ def viscous_gravity_acceleration(pos_m, vel_m_s, role, body, ptr, idx, re_m, n0,
     for i in prange(n):
         if (role[i] & MOVES) == 0:
             continue
+        nu = nu_m2_s + nu_t_m2_s[i]
         sx = 0.0
         sy = 0.0
-        if nu_m2_s > 0.0:
+        if nu > 0.0:
             for k in range(ptr[i], ptr[i + 1]):
                 j = idx[k]
                 if body[i] >= 0 and body[j] == body[i]:
@@ -184,9 +187,47 @@ def viscous_gravity_acceleration(pos_m, vel_m_s, role, body, ptr, idx, re_m, n0,
                 w = weight(np.sqrt(dx * dx + dy * dy), re_m)
                 sx += (vel_m_s[j, 0] - vel_m_s[i, 0]) * w
                 sy += (vel_m_s[j, 1] - vel_m_s[i, 1]) * w
-        acc[i, 0] = nu_m2_s * a * sx + g_x
-        acc[i, 1] = nu_m2_s * a * sy + g_y
+        acc[i, 0] = nu * a * sx + g_x
+        acc[i, 1] = nu * a * sy + g_y
     return acc
+
+
+@njit(parallel=True, cache=True)
+def strain_rate_magnitude(pos_m, vel_m_s, role, body, ptr, idx, re_m, n0):
+    """|S|_i = sqrt(2 S:S), S = (G + G^T) / 2, G = <grad u>_i = D/n0 sum_j (u_j - u_i) r_ij^T
+    w_ij / |r_ij|^2 (the MPS gradient model of each velocity component, over GRADIENT
+    neighbours), for the fluid particles (zero for bodies, walls and dummies): the strain
+    rate of the SPS eddy viscosity (Gotoh, Shibahara & Sakai 2001). Exact for a linear
+    velocity field on the ideal lattice: a for the shear u = (a y, 0), 0 for a rotation."""
+    n = pos_m.shape[0]
+    out = np.zeros(n)
+    for i in prange(n):
+        if (role[i] & MOVES) == 0 or body[i] >= 0:
+            continue
+        gxx = 0.0
+        gxy = 0.0
+        gyx = 0.0
+        gyy = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if (role[j] & GRADIENT) == 0:
+                continue
+            dx = pos_m[j, 0] - pos_m[i, 0]
+            dy = pos_m[j, 1] - pos_m[i, 1]
+            r2 = dx * dx + dy * dy
+            if r2 == 0.0:
+                continue
+            c = weight(np.sqrt(r2), re_m) / r2
+            du = vel_m_s[j, 0] - vel_m_s[i, 0]
+            dv = vel_m_s[j, 1] - vel_m_s[i, 1]
+            gxx += du * dx * c
+            gxy += du * dy * c
+            gyx += dv * dx * c
+            gyy += dv * dy * c
+        f = 2.0 / n0
+        sxx, syy, sxy = f * gxx, f * gyy, 0.5 * f * (gxy + gyx)
+        out[i] = np.sqrt(2.0 * (sxx * sxx + syy * syy + 2.0 * sxy * sxy))
+    return out
 
 
 @njit(parallel=True, cache=True)

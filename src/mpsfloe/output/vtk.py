@@ -12,7 +12,8 @@ from mpsfloe.state import Particles
 
 
 def write_vtu(path: Path, s: Particles) -> None:
-    """One snapshot: points with id, kind, body, velocity, pressure, number_density."""
+    """One snapshot: points with id, kind, body, velocity, pressure, number_density and
+    turbulent_viscosity (the SPS nu_t in m^2/s; zero without fluid.turbulence)."""
     path = Path(path)
     n = s.count
     points = np.zeros((n, 3))
@@ -23,7 +24,8 @@ def write_vtu(path: Path, s: Particles) -> None:
         points, [("vertex", np.arange(n, dtype=np.int64).reshape(-1, 1))],
         point_data={"id": s.id, "kind": s.kind.astype(np.int32), "body": s.body.astype(np.int32),
                     "velocity": vel, "pressure": s.pressure_Pa,
-                    "number_density": s.number_density},
+                    "number_density": s.number_density,
+                    "turbulent_viscosity": s.turbulent_viscosity_m2_s},
     )
     tmp = path.with_name(f".{path.stem}.tmp.vtu")
     try:
