@@ -154,3 +154,27 @@ def test_cli_refuses_existing_run(tmp_path):
     assert main(args) == 0
     assert main(args) == 2
     assert main(args + ["--overwrite"]) == 0
+
+
+@pytest.fixture(scope="module")
+def impact():
+    from mpsfloe.validation import impact_summary, run_dam_break_impact
+    return impact_summary(run_dam_break_impact(0.01, 1.5, 0.02))
+
+
+def test_dam_break_energy_never_rises(impact):
+    """Kinetic + potential energy of the fluid may only fall (viscosity, collisions, the
+    projection, particles leaving the tank): its largest rise above the lowest value so
+    far stays below 0.2 % of the start (measured 0.05 %, the refined scheme 0.09 %)."""
+    assert impact["energy_largest_rise"] < 2e-3
+    assert impact["energy_end_J_m"] < 0.6 * impact["energy_start_J_m"]   # the surge dissipates
+
+
+def test_dam_break_impact_pressure_rises_plateaus_and_decays(impact):
+    """The far-wall probe (y = 2 cm) is dry until the surge arrives (about 0.33 s), then
+    sees a peak of several rho g H, then a plateau that decays as the water runs back."""
+    w = impact["window_mean_Pa"]
+    assert 0.25 < impact["arrival_s"] < 0.40
+    assert impact["peak_Pa"] > 2.0 * 1000 * 9.81 * 0.5            # the impact, above twice rho g 2L
+    assert w["0.3-0.5"] > w["0.5-0.7"] > w["1-1.5"] > 0.0
+    assert 0.2 * 1000 * 9.81 * 0.5 < w["0.7-1"] < 1000 * 9.81 * 0.5   # the plateau: a fraction of rho g 2L

@@ -70,6 +70,20 @@ def crest_speed_m_s(crests: dict) -> float:
     return sum((t - tm) * (x - xm) for t, x in zip(ts, xs)) / sum((t - tm) ** 2 for t in ts)
 
 
+def impact_rows(impact: dict) -> list[tuple[str, str, str]]:
+    """The dam break's energy and far-wall pressure, one row each, both schemes."""
+    if not impact:
+        return []
+    names = list(impact)
+    energy = ", ".join(f"{k} {100 * v['energy_largest_rise']:.2f} %" for k, v in impact.items())
+    rough = ", ".join(f"{k} {v['roughness_Pa']:.0f} Pa" for k, v in impact.items())
+    first = impact[names[0]]
+    return [(f"dam break: fluid energy (d = {first['spacing_m'] * 100:g} cm, to 1.5 s)",
+             "never rises", f"largest rise above its lowest so far: {energy} of the start"),
+            (f"dam break: far-wall pressure at y = {first['probe_y_m']:g} m", "rise, plateau, decay",
+             f"as expected in both schemes; roughness (rms about the 0.1 s mean): {rough}")]
+
+
 def readme_validation(res: dict) -> str:
     h = hydrostatic_rows(res["hydrostatic"])
     dams = dam_rows(res["dam_break"])
@@ -95,6 +109,7 @@ def readme_validation(res: dict) -> str:
           for label, _, late, _ in dams],
         *[(f"dam-break front with one start-time offset, T >= 0.8, {label}", "Martin & Moyce (1952)", off)
           for label, _, _, off in dams],
+        *impact_rows(res.get("impact", {})),
         ("floe draft at d = 1 cm and 0.5 cm", "3.64 cm", "within 0.3 d"),
         ("free flight of a spinning floe", "x0 + v t + g t^2/2, theta0 + omega t", "to 1e-9"),
         ("wave theory: Goring stroke, cnoidal limits m -> 0 and m -> 1, Biesel, dispersion", "closed forms",
@@ -145,6 +160,18 @@ def validation_measured(res: dict) -> str:
                            for c in w["crests"].values())
         lines.append(f"| {key} | {w['height_m']:g} m | {cells} | {speed:.3f} m/s "
                      f"(sqrt(g (h + H)) {math.sqrt(9.81 * (depth + w['height_m'])):.3f}) | {w['stroke_m']:.4f} m |")
+    if "impact" in res:
+        lines += ["", "Dam break in its own 1 m tank (d = 1 cm): the fluid's energy and the pressure at a probe "
+                  "on the far wall (docs/img/dam_break_impact.png):", "",
+                  "| scheme | energy: largest rise | end / start | arrival | peak | 0.3-0.5 s | 0.5-0.7 s | "
+                  "0.7-1 s | 1-1.5 s | roughness |", "|---" * 10 + "|"]
+        for name, v in res["impact"].items():
+            w = v["window_mean_Pa"]
+            lines.append(f"| {name} | {100 * v['energy_largest_rise']:.3f} % | "
+                         f"{v['energy_end_J_m'] / v['energy_start_J_m']:.3f} | {v['arrival_s']:.3f} s | "
+                         f"{v['peak_Pa'] / 1e3:.1f} kPa at {v['peak_s']:.3f} s | "
+                         + " | ".join(f"{w[k]:.0f} Pa" for k in ("0.3-0.5", "0.5-0.7", "0.7-1", "1-1.5"))
+                         + f" | {v['roughness_Pa']:.0f} Pa |")
     ch = res["channel"]
     lines += ["", f"Open channel (d = {ch['spacing_m'] * 100:g} cm): discharge {ch['discharge_m2_s']:.4f} m²/s "
               f"against {ch['target_discharge_m2_s']:.4f} ({pct(ch['discharge_m2_s'] / ch['target_discharge_m2_s'] - 1)}); "

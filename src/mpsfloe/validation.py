@@ -1,13 +1,15 @@
 """Validation runs against known answers, shared by the tests and `mpsfloe validate`.
 
 - hydrostatic tank: pressure against rho g (H - y), surface level, spurious speed;
-- dam break: surge front against Martin & Moyce (1952);
+- dam break: surge front against Martin & Moyce (1952); in its own tank, the fluid's
+  energy (it must never rise) and the far wall's impact pressure;
 - open channel: discharge against U h, depth against its target, particle budget;
 - waves from the piston: crest heights against the requested H, stroke against theory.
 """
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -172,6 +174,72 @@ def run_dam_break(spacing_m: float = 0.01, T_end: float = 3.2, tank_length_m: fl
     return res
 
 
+@dataclass
+class ImpactResult:
+    """The dam break in its own 1 m tank: the fluid's energy and the far wall's pressure."""
+    spacing_m: float
+    probe_y_m: float
+    time_s: list = field(default_factory=list)
+    kinetic_J_m: list = field(default_factory=list)     # per metre of width (2D)
+    potential_J_m: list = field(default_factory=list)   # m g y, from the bed
+    wall_pressure_Pa: list = field(default_factory=list)
+
+
+def fluid_energy_J_m(s, density_kg_m3: float, spacing_m: float, g_m_s2: float) -> tuple[float, float]:
+    """(kinetic, potential) energy of the fluid particles per metre of width: each
+    particle carries the mass rho d^2; potential m g y from y = 0 (the bed)."""
+    f = s.kind == FLUID
+    m = density_kg_m3 * spacing_m ** 2
+    v2 = (s.vel_m_s[f] ** 2).sum(axis=1)
+    return float(0.5 * m * v2.sum()), float(m * g_m_s2 * s.pos_m[f, 1].sum())
+
+
+def run_dam_break_impact(spacing_m: float = 0.01, end_time_s: float = 1.5, probe_y_m: float = 0.02,
+                         overrides=()) -> ImpactResult:
+    """The built-in dam break (1 m tank) to end_time_s: the fluid's energy at every step and
+    the pressure at a probe on the far wall's face (x = 1 m, y = probe_y_m), kernel-weighted
+    over the fluid and wall particles within re (gauges.point_pressure)."""
+    from mpsfloe.gauges import point_pressure
+    case, _ = load_case("dam_break", [f"particles.spacing_m={spacing_m}", *overrides])
+    sim = Simulation(case, end_time_s=end_time_s)
+    res = ImpactResult(spacing_m=spacing_m, probe_y_m=probe_y_m)
+    x_wall = case.domain.x_max_m
+    rho, g = case.fluid.density_kg_m3, case.fluid.gravity_m_s2
+
+    def record():
+        k, p = fluid_energy_J_m(sim.particles, rho, spacing_m, g)
+        res.time_s.append(sim.time_s)
+        res.kinetic_J_m.append(k)
+        res.potential_J_m.append(p)
+        res.wall_pressure_Pa.append(point_pressure(sim.particles, (x_wall, probe_y_m), sim.model.re_nd_m))
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        record()
+        while sim.time_s < sim.end_time_s - 1e-12:
+            sim.step()
+            record()
+    return res
+
+
+def running_mean(t_s, y, window_s: float) -> np.ndarray:
+    """The mean of y over the window_s centred on each sample (NaN samples left out)."""
+    t, y = np.asarray(t_s), np.asarray(y, float)
+    out = np.full(len(y), np.nan)
+    for i in range(len(y)):
+        sel = (np.abs(t - t[i]) <= window_s / 2) & np.isfinite(y)
+        if sel.any():
+            out[i] = y[sel].mean()
+    return out
+
+
+def roughness(t_s, p, window_s: float = 0.1, after_s: float = 0.0) -> float:
+    """rms of p about its own running mean over window_s, for t >= after_s."""
+    t, p = np.asarray(t_s), np.asarray(p, float)
+    dev = p - running_mean(t, p, window_s)
+    sel = (t >= after_s) & np.isfinite(dev)
+    return float(np.sqrt(np.mean(dev[sel] ** 2)))
+
+
 def front_errors(res: DamBreakResult, reference: np.ndarray) -> np.ndarray:
     """Relative error of the simulated front at each reference time: (Z_sim - Z_ref) / Z_ref."""
     z = np.interp(reference[:, 0], res.T, res.Z_over_L)
@@ -238,6 +306,52 @@ def plot_hydrostatic(res: HydrostaticResult, path: Path) -> None:
     b.set_ylabel("m/s")
     b.legend()
     b.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def impact_summary(res: ImpactResult) -> dict:
+    """The impact run in numbers: energy (its largest rise above the lowest so far, as a
+    fraction of the start), the probe's arrival (first p > 100 Pa), peak, window means and
+    roughness (rms about the 0.1 s running mean, from the arrival on)."""
+    t = np.asarray(res.time_s)
+    energy = np.asarray(res.kinetic_J_m) + np.asarray(res.potential_J_m)
+    p = np.asarray(res.wall_pressure_Pa, float)
+    wet = np.nan_to_num(p) > 100.0
+    arrival = float(t[np.argmax(wet)]) if wet.any() else math.nan
+    windows = [(0.3, 0.5), (0.5, 0.7), (0.7, 1.0), (1.0, 1.5)]
+    return {"spacing_m": res.spacing_m, "probe_y_m": res.probe_y_m, "energy_start_J_m": float(energy[0]),
+            "energy_end_J_m": float(energy[-1]),
+            "energy_largest_rise": float((energy - np.minimum.accumulate(energy)).max() / energy[0]),
+            "arrival_s": arrival, "peak_Pa": float(np.nanmax(p)), "peak_s": float(t[np.nanargmax(p)]),
+            "window_mean_Pa": {f"{a:g}-{b:g}": float(np.nanmean(p[(t >= a) & (t < b)])) for a, b in windows
+                               if ((t >= a) & (t < b)).any()},
+            "roughness_Pa": roughness(t, p, 0.1, arrival if math.isfinite(arrival) else 0.0)}
+
+
+def plot_impact(results: dict[str, ImpactResult], path: Path) -> None:
+    """Energy and far-wall pressure of the dam break, one line per scheme."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
+    for name, r in results.items():
+        t = np.asarray(r.time_s)
+        e = np.asarray(r.kinetic_J_m) + np.asarray(r.potential_J_m)
+        a.plot(t, e / e[0], label=name)
+        p = np.asarray(r.wall_pressure_Pa, float)
+        b.plot(t, p / 1e3, lw=0.6, alpha=0.6, label=f"{name}")
+        b.plot(t, running_mean(t, p, 0.1) / 1e3, lw=1.8, label=f"{name}, 0.1 s mean")
+    a.set_xlabel("t (s)")
+    a.set_ylabel("fluid energy / its start (kinetic + potential)")
+    a.grid(alpha=0.3)
+    a.legend()
+    b.set_xlabel("t (s)")
+    b.set_ylabel(f"far-wall pressure at y = {next(iter(results.values())).probe_y_m:g} m (kPa)")
+    b.set_ylim(-1, 12)
+    b.grid(alpha=0.3)
+    b.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -389,7 +503,7 @@ def plot_channel(run_dir: Path, path: Path) -> None:
     plt.close(fig)
 
 
-VALIDATIONS = ("hydrostatic", "plate", "dam_break", "channel", "waves")
+VALIDATIONS = ("hydrostatic", "plate", "impact", "dam_break", "channel", "waves")
 
 
 def validate_all(out_dir: Path, only=None) -> dict:
@@ -411,6 +525,11 @@ def validate_all(out_dir: Path, only=None) -> dict:
             "final_rms_speed_m_s": hydro.rms_speed_m_s[-1]}
     if "plate" in wanted:
         summary["plate"] = asdict(run_plate_at_rest(0.01, 2.0))
+    if "impact" in wanted:
+        impacts = {scheme: run_dam_break_impact(0.01, 1.5, 0.02, [f'mps.scheme="{scheme}"'])
+                   for scheme in ("standard", "refined")}
+        plot_impact(impacts, out_dir / "dam_break_impact.png")
+        summary["impact"] = {k: impact_summary(v) for k, v in impacts.items()}
     if "dam_break" in wanted:
         dams = [run_dam_break(d) for d in (0.01, 0.005)]
         plot_dam_break(dams, reference, out_dir / "dam_break_front.png")
