@@ -309,7 +309,8 @@ def test_summary_after_resumes_counts_every_session(tmp_path):
     for end in ("0.02", "0.03"):
         assert main(["run", "--resume", str(pieces), "--quiet", "--no-report", "--end-time", end]) == 0
     a, b = (json.loads((d / "summary.json").read_text()) for d in (straight, pieces))
-    assert b["steps"] == a["steps"]
+    for key in ("steps", "simulated_time_s", "snapshots", "body_samples", "gauge_samples"):
+        assert b[key] == a[key], key
     for s in (a, b):
         phases = sum(s["ms_per_step_by_phase"].values())
         assert 0.6 * s["ms_per_step"] < phases <= s["ms_per_step"] * 1.001

@@ -385,8 +385,9 @@ class Simulation:
                 f"'mpsfloe run --resume {self.out_dir}'")
 
     # -- the run
-    def run(self, progress: bool = False) -> dict:
+    def run(self, progress: bool = False, observe=None) -> dict:
         """Advance to the end time, writing outputs and checkpoints on schedule; return the summary.
+        observe(self), if given, is called after every step (the validations measure so).
 
         Raises RunError (the watchdog, a failed solve, outputs that cannot be written) and
         RunInterrupted (SIGINT or SIGTERM: a checkpoint is written first)."""
@@ -403,6 +404,8 @@ class Simulation:
                     self.start_outputs()
                 while self.time_s < self.end_time_s - 1e-12:
                     self.step()
+                    if observe is not None:
+                        observe(self)
                     if self.snapshots.due(self.time_s) or self.time_s >= self.end_time_s - 1e-12:
                         self.write_snapshot()
                     for schedule in sorted(self.active_schedules()):

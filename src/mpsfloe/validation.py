@@ -14,7 +14,6 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from mpsfloe.config import load_case
 from mpsfloe.output.series import read_csv
@@ -65,27 +64,28 @@ def run_hydrostatic(spacing_m: float = 0.01, end_time_s: float = 1.0, overrides=
     pcnt = np.zeros(len(bins) - 1)
     bottom = []
     rho_g = case.fluid.density_kg_m3 * case.fluid.gravity_m_s2
-    with threadpool_limits(limits=1, user_api="blas"):
-        while sim.time_s < end_time_s - 1e-12:
-            sim.step()
-            s = sim.particles
-            f = s.kind == FLUID
-            speed = np.hypot(*s.vel_m_s[f].T)
-            y = s.pos_m[f, 1]
-            res.times_s.append(sim.time_s)
-            res.max_speed_m_s.append(float(speed.max()))
-            res.rms_speed_m_s.append(float(np.sqrt((speed ** 2).mean())))
-            res.surface_m.append(float(np.sort(y)[-width_rows:].mean() + d / 2))
-            x = s.pos_m[f, 0]
-            res.crossed_wall += int(((x < x0) | (x > x1) | (y < 0.0)).sum())
-            if sim.time_s > end_time_s / 2:
-                k = np.digitize(y, bins) - 1
-                ok = (k >= 0) & (k < len(psum))
-                np.add.at(psum, k[ok], s.pressure_Pa[f][ok])
-                np.add.at(pcnt, k[ok], 1)
-                row = (s.kind == WALL) & (s.pos_m[:, 1] < 0) & (s.pos_m[:, 1] > -d) \
-                    & (s.pos_m[:, 0] > x0 + 5 * d) & (s.pos_m[:, 0] < x1 - 5 * d)
-                bottom.append(s.pressure_Pa[row].mean())
+
+    def observe(sim):
+        s = sim.particles
+        f = s.kind == FLUID
+        speed = np.hypot(*s.vel_m_s[f].T)
+        y = s.pos_m[f, 1]
+        res.times_s.append(sim.time_s)
+        res.max_speed_m_s.append(float(speed.max()))
+        res.rms_speed_m_s.append(float(np.sqrt((speed ** 2).mean())))
+        res.surface_m.append(float(np.sort(y)[-width_rows:].mean() + d / 2))
+        x = s.pos_m[f, 0]
+        res.crossed_wall += int(((x < x0) | (x > x1) | (y < 0.0)).sum())
+        if sim.time_s > end_time_s / 2:
+            k = np.digitize(y, bins) - 1
+            ok = (k >= 0) & (k < len(psum))
+            np.add.at(psum, k[ok], s.pressure_Pa[f][ok])
+            np.add.at(pcnt, k[ok], 1)
+            row = (s.kind == WALL) & (s.pos_m[:, 1] < 0) & (s.pos_m[:, 1] > -d) \
+                & (s.pos_m[:, 0] > x0 + 5 * d) & (s.pos_m[:, 0] < x1 - 5 * d)
+            bottom.append(s.pressure_Pa[row].mean())
+
+    sim.run(observe=observe)
     centres = 0.5 * (bins[1:] + bins[:-1])
     res.bin_centres_m = centres.tolist()
     res.pressure_Pa = (psum / np.maximum(pcnt, 1)).tolist()
@@ -121,21 +121,22 @@ def run_plate_at_rest(spacing_m: float = 0.01, end_time_s: float = 2.0, override
     y_row = plate.y_min_m + d / 2
     rho_g = case.fluid.density_kg_m3 * case.fluid.gravity_m_s2
     under, open_water, vy, rms = [], [], [], []
-    with threadpool_limits(limits=1, user_api="blas"):
-        while sim.time_s < end_time_s - 1e-12:
-            sim.step()
-            if sim.time_s <= end_time_s / 2:
-                continue
-            s = sim.particles
-            x, y = s.pos_m[:, 0], s.pos_m[:, 1]
-            f = s.kind == FLUID
-            row = (s.kind == THIN_WALL) & (np.abs(y - y_row) < 0.25 * d) & (x > x0) & (x < x1)
-            level = f & (np.abs(y - y_row) < 0.5 * d) & (x > 0.1 * plate.x_min_m) & (x < 0.8 * plate.x_min_m)
-            below = f & (x > x0) & (x < x1) & (y > plate.y_min_m - 6 * d)
-            under.append(s.pressure_Pa[row].mean())
-            open_water.append(s.pressure_Pa[level].mean())
-            vy.append(s.vel_m_s[below, 1].mean())
-            rms.append(np.sqrt((s.vel_m_s[f] ** 2).sum(axis=1).mean()))
+
+    def observe(sim):
+        if sim.time_s <= end_time_s / 2:
+            return
+        s = sim.particles
+        x, y = s.pos_m[:, 0], s.pos_m[:, 1]
+        f = s.kind == FLUID
+        row = (s.kind == THIN_WALL) & (np.abs(y - y_row) < 0.25 * d) & (x > x0) & (x < x1)
+        level = f & (np.abs(y - y_row) < 0.5 * d) & (x > 0.1 * plate.x_min_m) & (x < 0.8 * plate.x_min_m)
+        below = f & (x > x0) & (x < x1) & (y > plate.y_min_m - 6 * d)
+        under.append(s.pressure_Pa[row].mean())
+        open_water.append(s.pressure_Pa[level].mean())
+        vy.append(s.vel_m_s[below, 1].mean())
+        rms.append(np.sqrt((s.vel_m_s[f] ** 2).sum(axis=1).mean()))
+
+    sim.run(observe=observe)
     return PlateResult(d, float(np.mean(under)), rho_g * (H - y_row), float(np.mean(open_water)),
                        float(np.mean(vy)), float(np.mean(rms)), (end_time_s / 2, end_time_s))
 
@@ -162,13 +163,14 @@ def run_dam_break(spacing_m: float = 0.01, T_end: float = 3.2, tank_length_m: fl
     scale = np.sqrt(2 * case.fluid.gravity_m_s2 / L)
     sim = Simulation(case, end_time_s=T_end / scale)
     res = DamBreakResult(spacing_m=spacing_m, column_width_m=L, particles=sim.particles.count)
+
+    def observe(sim):
+        f = sim.particles.kind == FLUID
+        res.T.append(sim.time_s * scale)
+        res.Z_over_L.append(float((sim.particles.pos_m[f, 0].max() + spacing_m / 2) / L))
+
     t0 = time.perf_counter()
-    with threadpool_limits(limits=1, user_api="blas"):
-        while sim.time_s < sim.end_time_s - 1e-12:
-            sim.step()
-            f = sim.particles.kind == FLUID
-            res.T.append(sim.time_s * scale)
-            res.Z_over_L.append(float((sim.particles.pos_m[f, 0].max() + spacing_m / 2) / L))
+    sim.run(observe=observe)
     res.steps = sim.steps
     res.wall_s = time.perf_counter() - t0
     return res
@@ -206,18 +208,15 @@ def run_dam_break_impact(spacing_m: float = 0.01, end_time_s: float = 1.5, probe
     x_wall = case.domain.x_max_m
     rho, g = case.fluid.density_kg_m3, case.fluid.gravity_m_s2
 
-    def record():
+    def observe(sim):
         k, p = fluid_energy_J_m(sim.particles, rho, spacing_m, g)
         res.time_s.append(sim.time_s)
         res.kinetic_J_m.append(k)
         res.potential_J_m.append(p)
         res.wall_pressure_Pa.append(point_pressure(sim.particles, (x_wall, probe_y_m), sim.model.re_nd_m))
 
-    with threadpool_limits(limits=1, user_api="blas"):
-        record()
-        while sim.time_s < sim.end_time_s - 1e-12:
-            sim.step()
-            record()
+    observe(sim)
+    sim.run(observe=observe)
     return res
 
 
@@ -362,8 +361,7 @@ def run_case(name: str, out_dir: Path, overrides=()) -> dict:
     from mpsfloe.simulation import prepare_run_dir
     case, _ = load_case(name, list(overrides))
     out = prepare_run_dir(Path(out_dir), overwrite=True)
-    with threadpool_limits(limits=1, user_api="blas"):
-        return Simulation(case, out).run()
+    return Simulation(case, out).run()
 
 
 def running_mean(t: np.ndarray, y: np.ndarray, window_s: float) -> np.ndarray:
