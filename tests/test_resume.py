@@ -332,7 +332,7 @@ def _threads_run(out, threads, *extra):
     env = {**os.environ, "NUMBA_NUM_THREADS": str(threads)}
     args = extra or ("run", TINY_PLATE, "--out", str(out), "--quiet", "--no-report", "--set",
                      "time.end_time_s=0.2", "--set", "checkpoint.interval_s=0.1", "--set", "output.interval_s=0.05")
-    proc = mpsfloe(*args, env=env)
+    proc = mpsfloe(*args, "--threads", str(threads), env=env)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
 

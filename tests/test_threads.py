@@ -1,5 +1,6 @@
 """A run's share of the cores (mpsfloe.threads): the free cores of its affinity, looked at
-again every few seconds; a fixed count from --threads, MPSFLOE_THREADS or NUMBA_NUM_THREADS."""
+again every few seconds; a fixed count from --threads or MPSFLOE_THREADS; NUMBA_NUM_THREADS
+a bound."""
 import numba
 import pytest
 
@@ -67,12 +68,13 @@ def test_a_fixed_count_never_changes():
     assert share.maybe_adjust() is None and share.threads == 1
 
 
-def test_which_setting_fixes_the_count(monkeypatch):
+def test_which_setting_fixes_the_count_and_what_bounds_it(monkeypatch):
+    from mpsfloe.threads import cores_available, thread_limit
     monkeypatch.delenv("MPSFLOE_THREADS", raising=False)
     monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
-    assert requested_threads(None) == (None, "")
-    monkeypatch.setenv("NUMBA_NUM_THREADS", "2")
-    assert requested_threads(None) == (2, "NUMBA_NUM_THREADS")
+    assert requested_threads(None) == (None, "") and thread_limit() == cores_available()
+    monkeypatch.setenv("NUMBA_NUM_THREADS", "1")       # numba's pool: a bound, not a fixed count
+    assert requested_threads(None) == (None, "") and thread_limit() == 1
     monkeypatch.setenv("MPSFLOE_THREADS", "1")
     assert requested_threads(None) == (1, "MPSFLOE_THREADS")
     assert requested_threads(3) == (3, "--threads")

@@ -37,7 +37,8 @@ def _parser() -> argparse.ArgumentParser:
                      help="if --out holds a run of this case, resume it; else start one ('make run')")
     run.add_argument("--threads", type=int, metavar="N",
                      help="threads to run on (default: the cores other processes leave free, "
-                          "looked at again every few seconds; also MPSFLOE_THREADS)")
+                          "looked at again every few seconds; also MPSFLOE_THREADS; "
+                          "NUMBA_NUM_THREADS bounds it)")
     run.add_argument("--quiet", action="store_true", help="no progress display")
     run.add_argument("--no-report", action="store_true", help="skip the report at the end of the run")
     rep = sub.add_parser("report", help="analyse a run: modes.csv, pictures, animation, report.html")
@@ -171,15 +172,17 @@ def cmd_ensemble(args) -> int:
 
 
 def _thread_share(option):
-    """The run's ThreadShare; NUMBA_NUM_THREADS set to its largest count before numba loads."""
+    """The run's ThreadShare; numba's pool sized to its largest count before numba loads."""
     import os
-    from mpsfloe.threads import ThreadsError, ThreadShare, cores_available, requested_threads
+    from mpsfloe.threads import ThreadsError, ThreadShare, requested_threads, thread_limit
     try:
         fixed, _ = requested_threads(option)
+        limit = thread_limit()
     except ThreadsError as exc:
         raise CaseError(str(exc)) from None
-    os.environ["NUMBA_NUM_THREADS"] = str(fixed or cores_available())
-    return ThreadShare(fixed)
+    if "numba" not in sys.modules:
+        os.environ.setdefault("NUMBA_NUM_THREADS", str(max(fixed or 0, limit)))
+    return ThreadShare(fixed, cores=limit)
 
 
 def cmd_run(args) -> int:

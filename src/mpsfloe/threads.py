@@ -5,9 +5,9 @@ parallel loop waits at its end for the thread the other run has taken off a core
 README). So a run measures, at its start and every CHECK_S seconds of wall time at a
 checkpoint point, how many of its cores (its CPU affinity) other processes keep busy,
 and runs on the rest (at least one thread), saying so in one line when that changes.
-`--threads N` (or MPSFLOE_THREADS, or NUMBA_NUM_THREADS set by the caller, as the
-ensemble's members are) fixes the count instead. The thread count changes the speed,
-never the result (kernels/sparse.py).
+`--threads N` (or MPSFLOE_THREADS) fixes the count instead, as the ensemble does for its
+members; NUMBA_NUM_THREADS, if set, bounds it (numba's pool). The thread count changes the
+speed, never the result (kernels/sparse.py).
 """
 from __future__ import annotations
 
@@ -29,24 +29,34 @@ def cores_available() -> int:
         return os.cpu_count() or 1
 
 
+def _positive(var: str) -> int | None:
+    text = os.environ.get(var)
+    if not text:
+        return None
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise ThreadsError(f"{var}={text!r}: give a positive integer")
+    return n
+
+
 def requested_threads(option: int | None) -> tuple[int | None, str]:
     """The fixed thread count asked for, and by what (None: choose by the load):
-    --threads, then MPSFLOE_THREADS, then a NUMBA_NUM_THREADS set by the caller."""
+    --threads, then MPSFLOE_THREADS."""
     if option is not None:
         if option < 1:
             raise ThreadsError(f"--threads {option}: give at least 1")
         return option, "--threads"
-    for var in ("MPSFLOE_THREADS", "NUMBA_NUM_THREADS"):
-        text = os.environ.get(var)
-        if text:
-            try:
-                n = int(text)
-            except ValueError:
-                n = 0
-            if n < 1:
-                raise ThreadsError(f"{var}={text!r}: give a positive integer")
-            return n, var
-    return None, ""
+    n = _positive("MPSFLOE_THREADS")
+    return (n, "MPSFLOE_THREADS") if n is not None else (None, "")
+
+
+def thread_limit() -> int:
+    """The most threads a run may take: its cores, bounded by NUMBA_NUM_THREADS if set."""
+    bound = _positive("NUMBA_NUM_THREADS")
+    return min(cores_available(), bound) if bound is not None else cores_available()
 
 
 def cpu_share(cores: int, others_busy: float) -> int:
@@ -72,7 +82,7 @@ class ThreadShare:
     CHECK_S seconds (maybe_adjust)."""
 
     def __init__(self, fixed: int | None = None, cores: int | None = None, sample=None):
-        self.cores = cores or cores_available()
+        self.cores = cores or thread_limit()
         self.fixed = fixed
         self.threads = fixed or self.cores
         try:

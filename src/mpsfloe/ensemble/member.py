@@ -52,12 +52,15 @@ def resumable(run_dir: Path) -> bool:
     return (run_dir / "case.json").exists() and any((run_dir / "checkpoints").glob("step_*.npz"))
 
 
-def command(case_arg: str, member: Member) -> list[str]:
+def command(case_arg: str, member: Member, threads: int | None = None) -> list[str]:
     """The `mpsfloe run` command line of a member: resume its run if it has a checkpoint,
-    else start afresh (replacing what a run that never checkpointed left)."""
+    else start afresh (replacing what a run that never checkpointed left); a fixed
+    thread count (the member does not change it by the load)."""
     run_dir = Path(member.run_dir)
     cmd = [sys.executable, "-m", "mpsfloe", "run", case_arg, "--out", str(run_dir), "--quiet", "--no-report",
            "--continue" if resumable(run_dir) else "--overwrite"]
+    if threads is not None:
+        cmd += ["--threads", str(threads)]
     for s in member.overrides:
         cmd += ["--set", s]
     return cmd
@@ -140,9 +143,10 @@ def run_member(case_arg: str, member: Member, out: str, threads: int | None, nam
         log = Path(out) / "logs" / f"{member.label.replace('/', '_')}.log"
         log.parent.mkdir(parents=True, exist_ok=True)
         with open(log, "a") as fh:
-            fh.write(f"--- {time.strftime('%Y-%m-%d %H:%M:%S')} {' '.join(command(case_arg, member))}\n")
+            cmd = command(case_arg, member, threads)
+            fh.write(f"--- {time.strftime('%Y-%m-%d %H:%M:%S')} {' '.join(cmd)}\n")
             fh.flush()
-            proc = subprocess.Popen(command(case_arg, member), stdout=fh, stderr=subprocess.STDOUT, env=env,
+            proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env,
                                     start_new_session=True, pass_fds=(fd,),
                                     preexec_fn=_die_with_parent if sys.platform == "linux" else None)
             starts.put({"member": member.label, "time": time.time()})
