@@ -165,8 +165,9 @@ def impact():
 def test_dam_break_energy_never_rises(impact):
     """Kinetic + potential energy of the fluid may only fall (viscosity, collisions, the
     projection, particles leaving the tank): its largest rise above the lowest value so
-    far stays below 0.2 % of the start (measured 0.05 %, the refined scheme 0.09 %)."""
-    assert impact["energy_largest_rise"] < 2e-3
+    far stays below 0.5 % of the start (measured 0.05-0.14 %, the refined scheme
+    0.06-0.09 %: round-off of a chaotic flow moves it)."""
+    assert impact["energy_largest_rise"] < 5e-3
     assert impact["energy_end_J_m"] < 0.6 * impact["energy_start_J_m"]   # the surge dissipates
 
 

@@ -335,13 +335,14 @@ def plot_impact(results: dict[str, ImpactResult], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
-    for name, r in results.items():
+    for k, (name, r) in enumerate(results.items()):
+        colour = f"C{k}"
         t = np.asarray(r.time_s)
         e = np.asarray(r.kinetic_J_m) + np.asarray(r.potential_J_m)
-        a.plot(t, e / e[0], label=name)
+        a.plot(t, e / e[0], color=colour, label=name)
         p = np.asarray(r.wall_pressure_Pa, float)
-        b.plot(t, p / 1e3, lw=0.6, alpha=0.6, label=f"{name}")
-        b.plot(t, running_mean(t, p, 0.1) / 1e3, lw=1.8, label=f"{name}, 0.1 s mean")
+        b.plot(t, p / 1e3, color=colour, lw=0.5, alpha=0.35, label=f"{name}")
+        b.plot(t, running_mean(t, p, 0.1) / 1e3, color=colour, lw=2.0, label=f"{name}, 0.1 s mean")
     a.set_xlabel("t (s)")
     a.set_ylabel("fluid energy / its start (kinetic + potential)")
     a.grid(alpha=0.3)
