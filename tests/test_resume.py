@@ -299,8 +299,8 @@ def test_continue_resumes_a_run_of_the_same_case_and_never_replaces_another(tmp_
 
 def test_summary_after_resumes_counts_every_session(tmp_path):
     """A run in three sessions (end time 0.01, resumed to 0.02, then to 0.03) reports the
-    steps, phase times and build counts of all three, as a straight run does: the phase
-    times add up to the step time, and each resume adds one neighbour-list build."""
+    steps, samples, phase times and build counts of all three, as a straight run does:
+    the phase times add up to the step time."""
     import json
     from mpsfloe.cli import main
     straight, pieces = tmp_path / "straight", tmp_path / "pieces"
@@ -309,8 +309,10 @@ def test_summary_after_resumes_counts_every_session(tmp_path):
     for end in ("0.02", "0.03"):
         assert main(["run", "--resume", str(pieces), "--quiet", "--no-report", "--end-time", end]) == 0
     a, b = (json.loads((d / "summary.json").read_text()) for d in (straight, pieces))
-    for key in ("steps", "simulated_time_s", "snapshots", "body_samples", "gauge_samples"):
+    for key in ("steps", "simulated_time_s", "body_samples", "gauge_samples"):
         assert b[key] == a[key], key
+    # every run writes its end state: the end at 0.01 s, off the 0.02 s schedule, is one more
+    assert b["snapshots"] == a["snapshots"] + 1
     for s in (a, b):
         phases = sum(s["ms_per_step_by_phase"].values())
         assert 0.6 * s["ms_per_step"] < phases <= s["ms_per_step"] * 1.001
