@@ -192,41 +192,19 @@ def viscous_gravity_acceleration(pos_m, vel_m_s, role, body, ptr, idx, re_m, n0,
     return acc
 
 
-@njit(parallel=True, cache=True)
 def strain_rate_magnitude(pos_m, vel_m_s, role, body, ptr, idx, re_m, n0):
-    """|S|_i = sqrt(2 S:S), S = (G + G^T) / 2, G = <grad u>_i = D/n0 sum_j (u_j - u_i) r_ij^T
-    w_ij / |r_ij|^2 (the MPS gradient model of each velocity component, over GRADIENT
-    neighbours), for the fluid particles (zero for bodies, walls and dummies): the strain
-    rate of the SPS eddy viscosity (Gotoh, Shibahara & Sakai 2001). Exact for a linear
-    velocity field on the ideal lattice: a for the shear u = (a y, 0), 0 for a rotation."""
-    n = pos_m.shape[0]
-    out = np.zeros(n)
-    for i in prange(n):
-        if (role[i] & MOVES) == 0 or body[i] >= 0:
-            continue
-        gxx = 0.0
-        gxy = 0.0
-        gyx = 0.0
-        gyy = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
-            if (role[j] & GRADIENT) == 0:
-                continue
-            dx = pos_m[j, 0] - pos_m[i, 0]
-            dy = pos_m[j, 1] - pos_m[i, 1]
-            r2 = dx * dx + dy * dy
-            if r2 == 0.0:
-                continue
-            c = weight(np.sqrt(r2), re_m) / r2
-            du = vel_m_s[j, 0] - vel_m_s[i, 0]
-            dv = vel_m_s[j, 1] - vel_m_s[i, 1]
-            gxx += du * dx * c
-            gxy += du * dy * c
-            gyx += dv * dx * c
-            gyy += dv * dy * c
-        f = 2.0 / n0
-        sxx, syy, sxy = f * gxx, f * gyy, 0.5 * f * (gxy + gyx)
-        out[i] = np.sqrt(2.0 * (sxx * sxx + syy * syy + 2.0 * sxy * sxy))
+    """|S|_i = sqrt(2 S:S), S = (G + G^T) / 2, G = <grad u>_i the MPS gradient model of each
+    velocity component (gradient_scalar, over GRADIENT neighbours), for the fluid particles
+    (zero for bodies, walls and dummies): the strain rate of the SPS eddy viscosity
+    (Gotoh, Shibahara & Sakai 2001). Exact for a linear velocity field on the ideal
+    lattice: |a| for the shear u = (a y, 0), 0 for a rotation."""
+    u = np.ascontiguousarray(vel_m_s[:, 0])
+    v = np.ascontiguousarray(vel_m_s[:, 1])
+    gu = gradient_scalar(pos_m, u, u, ptr, idx, re_m, n0, role, False)
+    gv = gradient_scalar(pos_m, v, v, ptr, idx, re_m, n0, role, False)
+    sxx, syy, sxy = gu[:, 0], gv[:, 1], 0.5 * (gu[:, 1] + gv[:, 0])
+    out = np.sqrt(2.0 * (sxx * sxx + syy * syy + 2.0 * sxy * sxy))
+    out[((role & MOVES) == 0) | (body >= 0)] = 0.0
     return out
 
 
