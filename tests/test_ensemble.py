@@ -52,6 +52,9 @@ def test_point_statistics_count_modes_all_under_and_order():
     assert f1["submerged_at_s"]["mean"] == pytest.approx(5.5 / 3)
     assert st["all_under"]["count"] == 2
     assert st["order"]["same_as_most_common"]["count"] == 1   # (1, 2), (2, 1), (1,): no two alike
+    # a case without floes: its members finish, with no floe statistics
+    bare = point_statistics([{"status": "done", "wall_time_s": 1.0, "floes": []}] * 2)
+    assert bare["finished"] == 2 and bare["floes"] == []
 
 
 def test_vary_values_and_grid():

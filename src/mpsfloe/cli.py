@@ -152,8 +152,9 @@ def cmd_ensemble(args) -> int:
                             {"velocity_noise_m_s": args.noise, "jitter_d": args.jitter})
     for pt in summary["points"]:
         label = ", ".join(f"{k} = {v}" for k, v in pt["values"].items())
-        print(f"{label + ': ' if label else ''}{pt['finished']}/{pt['members']} finished; all floes under "
-              f"p = {pt['all_under']['p']:.2f} ({pt['all_under']['low']:.2f}-{pt['all_under']['high']:.2f})")
+        under = (f"all floes under p = {pt['all_under']['p']:.2f} ({pt['all_under']['low']:.2f}-"
+                 f"{pt['all_under']['high']:.2f})" if pt["floes"] else "no floes")
+        print(f"{label + ': ' if label else ''}{pt['finished']}/{pt['members']} finished; {under}")
         for f in pt["floes"]:
             m = f["modes"][f["most_likely_mode"]]
             print(f"  floe {f['body']}: most likely {f['most_likely_mode']} (p = {m['p']:.2f}, "

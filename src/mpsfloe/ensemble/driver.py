@@ -75,7 +75,7 @@ def open_cluster(choice: ClusterChoice, members: int):
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=":0", silence_logs=logging.ERROR)   # any free port
     finally:
         signal.signal(signal.SIGINT, previous)
     client = Client(cluster)

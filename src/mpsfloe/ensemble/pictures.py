@@ -116,10 +116,14 @@ def plot_regime_map(summary: dict, path: Path, title: str) -> bool:
     points = summary["points"]
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     if len(keys) == 1:
-        xs = [pt["values"][keys[0]] for pt in points]
+        values = [pt["values"][keys[0]] for pt in points]
+        numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+        xs = values if numeric else list(range(len(values)))   # lists, strings: one place each
         ax.plot(xs, [p_under(pt) for pt in points], "o-")
         for x, pt in zip(xs, points):
             ax.annotate(likely(pt), (x, p_under(pt)), fontsize=7, xytext=(3, 5), textcoords="offset points")
+        if not numeric:
+            ax.set_xticks(xs, [str(v) for v in values])
         ax.set_xlabel(keys[0])
         ax.set_ylabel("probability that a floe goes under")
         ax.set_ylim(-0.05, 1.05)

@@ -45,10 +45,11 @@ def submerged(floe: dict) -> bool:
 
 
 def point_statistics(records: list[dict]) -> dict:
-    """The statistics of one grid point's member records (the finished ones count)."""
+    """The statistics of one grid point's member records (the finished ones count; a
+    case without floes has no floe statistics)."""
     done = [r for r in records if r["status"] == "done" and r["floes"]]
     n = len(done)
-    stats = {"members": len(records), "finished": n,
+    stats = {"members": len(records), "finished": sum(r["status"] == "done" for r in records),
              "failed": sum(r["status"] == "failed" for r in records),
              "interrupted": sum(r["status"] == "interrupted" for r in records), "floes": []}
     bodies = sorted({f["body"] for r in done for f in r["floes"]})
