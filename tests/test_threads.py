@@ -40,9 +40,8 @@ class FakeMachine:
 
 
 def test_a_run_gives_way_to_another_and_takes_the_cores_back():
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("needs numba with 2 threads")
-    share = ThreadShare(cores=2)
+    applied = []
+    share = ThreadShare(cores=2, set_threads=lambda n: applied.append(n) or n)
     machine = FakeMachine(share)
     share._sample = machine
     machine.others = 1.0                      # another run on one core
@@ -51,7 +50,7 @@ def test_a_run_gives_way_to_another_and_takes_the_cores_back():
     share._last = machine()
     assert share.others_busy(first, share._last) == pytest.approx(1.0)
     assert share._apply(cpu_share(2, 1.0), 1.0).startswith("threads: other")
-    assert share.threads == 1 and numba.get_num_threads() == 1
+    assert share.threads == 1 and applied == [1]
     machine.advance(CHECK_S / 2)
     assert share.maybe_adjust() is None       # not yet time to look again
     machine.advance(CHECK_S)
@@ -59,7 +58,14 @@ def test_a_run_gives_way_to_another_and_takes_the_cores_back():
     machine.others = 0.0                      # it has finished
     machine.advance(CHECK_S)
     assert "free again" in share.maybe_adjust()
-    assert share.threads == 2 and numba.get_num_threads() == 2 and share.changes == 2
+    assert share.threads == 2 and applied == [1, 2] and share.changes == 2
+
+
+def test_numba_runs_on_the_count_set_within_its_pool():
+    from mpsfloe.threads import set_numba_threads
+    assert set_numba_threads(1) == 1 and numba.get_num_threads() == 1
+    pool = numba.config.NUMBA_NUM_THREADS
+    assert set_numba_threads(pool + 5) == pool and numba.get_num_threads() == pool
 
 
 def test_a_fixed_count_never_changes():

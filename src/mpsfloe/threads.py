@@ -77,12 +77,21 @@ def _sample(cpus: list[int]) -> tuple[float, float, float]:
     return time.perf_counter(), busy, own.user + own.system
 
 
+def set_numba_threads(threads: int) -> int:
+    """Run numba's parallel loops on `threads` (at most its pool); the count set."""
+    import numba
+    threads = min(threads, numba.config.NUMBA_NUM_THREADS)
+    numba.set_num_threads(threads)
+    return threads
+
+
 class ThreadShare:
     """The run's thread count: fixed, or its share of the cores, looked at again every
     CHECK_S seconds (maybe_adjust)."""
 
-    def __init__(self, fixed: int | None = None, cores: int | None = None, sample=None):
+    def __init__(self, fixed: int | None = None, cores: int | None = None, sample=None, set_threads=None):
         self.cores = cores or thread_limit()
+        self._set_threads = set_threads or set_numba_threads
         self.fixed = fixed
         self.threads = fixed or self.cores
         try:
@@ -108,8 +117,8 @@ class ThreadShare:
         first = self._sample()
         time.sleep(settle_s)
         self._last = self._sample()
-        return self._apply(cpu_share(self.cores, self.others_busy(first, self._last)),
-                           self.others_busy(first, self._last))
+        others = self.others_busy(first, self._last)
+        return self._apply(cpu_share(self.cores, others), others)
 
     def maybe_adjust(self) -> str | None:
         """At a checkpoint point: CHECK_S after the last look, look again; a line to
@@ -125,11 +134,9 @@ class ThreadShare:
         return self._apply(share, others) if share != self.threads else None
 
     def _apply(self, threads: int, others: float | None) -> str | None:
-        import numba
-        threads = min(threads, numba.config.NUMBA_NUM_THREADS)
+        threads = self._set_threads(threads)
         changed = threads != self.threads
         self.threads = threads
-        numba.set_num_threads(threads)
         if others is None:
             return None
         if changed:
