@@ -44,6 +44,7 @@ def test_a_run_gives_way_to_another_and_takes_the_cores_back():
     share = ThreadShare(cores=2, set_threads=lambda n: applied.append(n) or n)
     machine = FakeMachine(share)
     share._sample = machine
+    share._clock = lambda: machine.t
     machine.others = 1.0                      # another run on one core
     first = machine()
     machine.advance(0.5)                      # what start() waits for
@@ -51,9 +52,11 @@ def test_a_run_gives_way_to_another_and_takes_the_cores_back():
     assert share.others_busy(first, share._last) == pytest.approx(1.0)
     assert share._apply(cpu_share(2, 1.0), 1.0).startswith("threads: other")
     assert share.threads == 1 and applied == [1]
+    machine.others = 0.0
     machine.advance(CHECK_S / 2)
-    assert share.maybe_adjust() is None       # not yet time to look again
-    machine.advance(CHECK_S)
+    assert share.maybe_adjust() is None and share.threads == 1   # free, but not yet time to look
+    machine.others = 1.0
+    machine.advance(CHECK_S)                  # the look averages the whole interval: 0.67 cores busy
     assert share.maybe_adjust() is None and share.threads == 1   # the other run goes on
     machine.others = 0.0                      # it has finished
     machine.advance(CHECK_S)

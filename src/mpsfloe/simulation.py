@@ -341,9 +341,9 @@ class Simulation:
             self.schedules()[k].next_s, self.schedules()[k].count = next_s, count
         self.wall_before_s = record["wall_s"]
         self.session_start_s = self.time_s
-        self.timer.seconds.update(record.get("phase_seconds", {}))
-        self.nlist.builds = record.get("neighbor_list_builds", 0)
-        self.solver.builds = record.get("preconditioner_builds", 0)
+        self.timer.seconds.update(record["phase_seconds"])
+        self.nlist.builds = record["neighbor_list_builds"]
+        self.solver.builds = record["preconditioner_builds"]
         for c in self.components:
             c.restore(arrays, record["components"][c.name])
         if self.pvd is not None:

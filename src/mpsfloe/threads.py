@@ -92,6 +92,7 @@ class ThreadShare:
     def __init__(self, fixed: int | None = None, cores: int | None = None, sample=None, set_threads=None):
         self.cores = cores or thread_limit()
         self._set_threads = set_threads or set_numba_threads
+        self._clock = time.perf_counter    # the samples' first entry is this clock
         self.fixed = fixed
         self.threads = fixed or self.cores
         try:
@@ -123,11 +124,9 @@ class ThreadShare:
     def maybe_adjust(self) -> str | None:
         """At a checkpoint point: CHECK_S after the last look, look again; a line to
         print when the thread count changes."""
-        if self.fixed is not None or self._last is None:
+        if self.fixed is not None or self._last is None or self._clock() - self._last[0] < CHECK_S:
             return None
         now = self._sample()
-        if now[0] - self._last[0] < CHECK_S:
-            return None
         others = self.others_busy(self._last, now)
         self._last = now
         share = cpu_share(self.cores, others)
