@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import dask
-from mpsfloe.ensemble.member import run_member
+from mpsfloe.ensemble.member import record, run_member
 from mpsfloe.ensemble.pictures import dumps, write_html
 from mpsfloe.ensemble.plan import Member
 from mpsfloe.ensemble.stats import ensemble_summary, members_csv
@@ -136,13 +136,6 @@ class EnsembleProgress:
             self.bar.stop()
 
 
-def _failure(member: Member, message: str) -> dict:
-    return {"point": member.point, "member": member.index, "seed": member.seed, "values": member.values,
-            "run_dir": member.run_dir, "status": "failed", "exit_code": None, "message": message,
-            "skipped": False, "wall_time_s": math.nan, "simulated_time_s": math.nan, "floes": [],
-            "angles": {}}
-
-
 def _stop_like_ctrl_c(signum, frame):
     """SIGTERM stops the ensemble as Ctrl-C does (a background run ignores SIGINT)."""
     raise KeyboardInterrupt
@@ -181,7 +174,7 @@ def run_ensemble(case_arg: str, members: list[Member], out: Path, choice: Cluste
                     try:
                         rec = f.result()
                     except Exception as exc:   # the task itself failed (e.g. its worker died 3 times)
-                        rec = _failure(member, f"{type(exc).__name__}: {exc}")
+                        rec = record(member, "failed", None, f"{type(exc).__name__}: {exc}", skipped=False)
                     records.append(rec)
                     finished.add(member.label)
                     if rec["status"] == "done":
@@ -213,7 +206,7 @@ def run_ensemble(case_arg: str, members: list[Member], out: Path, choice: Cluste
         bar.close()
         for f in pending:
             member = by_key[f.key][1]
-            records.append({**_failure(member, "stopped"), "status": "interrupted"})
+            records.append(record(member, "interrupted", None, "stopped", skipped=False))
         client.close()
         if cluster is not None:
             cluster.close()

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from mpsfloe.ensemble.plan import Member
+from mpsfloe.threads import cores_available
 
 # exit status of `mpsfloe run` -> the member's status
 STATUS = {0: "done", 2: "failed", 3: "failed", 130: "interrupted", 143: "interrupted"}
@@ -128,7 +129,7 @@ def run_member(case_arg: str, member: Member, out: str, threads: int | None, nam
     if finished(member):
         return record(member, "done", 0, "", skipped=True)
     stop = stop_event.is_set
-    fd = _lock(Path(out) / "locks" / f"{member.label.replace('/', '_')}.lock", stop)
+    fd = _lock(Path(out) / "locks" / f"{member.file_stem}.lock", stop)
     if fd is None:
         return record(member, "interrupted", None, "stopped before it started", skipped=False)
     try:
@@ -136,11 +137,10 @@ def run_member(case_arg: str, member: Member, out: str, threads: int | None, nam
             return record(member, "done", 0, "", skipped=True)
         if stop():
             return record(member, "interrupted", None, "stopped before it started", skipped=False)
-        if threads is None:
-            worker = get_worker()
-            threads = max(1, (os.cpu_count() or 1) // max(1, worker.state.nthreads))
+        if threads is None:   # a --scheduler worker: its machine's cores over its task slots
+            threads = max(1, cores_available() // max(1, get_worker().state.nthreads))
         env = {**os.environ, "NUMBA_NUM_THREADS": str(threads)}
-        log = Path(out) / "logs" / f"{member.label.replace('/', '_')}.log"
+        log = Path(out) / "logs" / f"{member.file_stem}.log"
         log.parent.mkdir(parents=True, exist_ok=True)
         with open(log, "a") as fh:
             cmd = command(case_arg, member, threads)

@@ -44,6 +44,11 @@ class Member:
     setup: dict = field(repr=False, compare=False)   # its case.json less the end time
 
     @property
+    def file_stem(self) -> str:
+        """The member's name for its log and lock files (point_ii_member_jjj)."""
+        return self.label.replace("/", "_")
+
+    @property
     def label(self) -> str:
         return Path(self.run_dir).name if not self.values else \
             f"{Path(self.run_dir).parent.name}/{Path(self.run_dir).name}"
