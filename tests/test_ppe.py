@@ -2,7 +2,6 @@
 small kernels of the step (collision, neighbourhood minimum, viscous term, SPS strain rate)."""
 import numpy as np
 import pytest
-import scipy.sparse as sp
 
 from mpsfloe.config import load_case
 from mpsfloe.kernels.collision import collide, dynamic_stabilisation

@@ -321,7 +321,7 @@ def test_summary_after_resumes_counts_every_session(tmp_path):
 
 
 def test_eta_uses_the_pace_of_this_session():
-    from mpsfloe.simulation import eta_s
+    from mpsfloe.progress import eta_s
     # resumed at 4 s; 10 s of wall time for 1 s of simulated time; 5 s left: 50 s
     assert eta_s(10.0, 4.0, 5.0, 10.0) == pytest.approx(50.0)
     assert eta_s(0.0, 4.0, 4.0, 10.0) == 0.0
@@ -359,3 +359,26 @@ def test_results_do_not_depend_on_the_thread_count_even_across_a_resume(tmp_path
     assert 0.1 <= newest_checkpoint(one)[2]["time_s"] < 0.2     # the first checkpoint point after 0.1 s
     _threads_run(one, 2, "run", "--resume", str(one), "--quiet", "--no-report")
     _same_files(two, one)
+
+
+def test_a_format_3_checkpoint_resumes_to_the_result_of_a_straight_run(tmp_path):
+    """tests/data/checkpoint_v3: tiny_plate (output.vtu off, 0.2 s) stopped at t = 0.08 s
+    by mpsfloe 066eb47, whose checkpoints were of format 3 (before the parts). Resumed by
+    this mpsfloe, it ends byte for byte where this mpsfloe's straight run ends."""
+    import shutil
+    from pathlib import Path
+    fixture = Path(__file__).parent / "data" / "checkpoint_v3"
+    resumed = tmp_path / "resumed"
+    shutil.copytree(fixture, resumed)
+    assert newest_checkpoint(resumed)[2]["version"] == 3
+    straight = tmp_path / "straight"
+    case = Path(__file__).parent / "cases" / "tiny_plate.toml"
+    for args in (["run", str(case), "--out", str(straight), "--set", "time.end_time_s=0.2",
+                  "--set", "output.vtu=false", "--set", "checkpoint.interval_s=0.05",
+                  "--set", "checkpoint.keep=10"],
+                 ["run", "--resume", str(resumed)]):
+        p = mpsfloe(*args, "--quiet", "--no-report")
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    assert (resumed / "bodies.csv").read_bytes() == (straight / "bodies.csv").read_bytes()
+    assert newest_checkpoint(resumed)[2]["version"] == 4

@@ -19,7 +19,7 @@ explicit / standard collision / threshold / density / standard / min_pressure.
 
 Adding a scheme: write the stage (a class with `from_case` and the method its slot
 calls, plus its kernel in kernels/), and register its name in STAGES below. The
-case schema takes its names from STAGES (config.py), so the new name is accepted in
+case schema takes its names from STAGES (config/schema.py), so the new name is accepted in
 `[mps]` and an unknown one is refused with the list of known ones.
 """
 from __future__ import annotations

@@ -163,6 +163,18 @@ class Particles:
         for name in ARRAY_FIELDS:
             setattr(self, name, np.ascontiguousarray(arrays[name][order]))
 
+    name = "particles"
+
+    def state(self) -> tuple[dict, dict]:
+        """Every array (named "particles.<field>") and the next free id, for a checkpoint."""
+        return {f"particles.{k}": getattr(self, k) for k in ARRAY_FIELDS}, {"next_id": self.next_id}
+
+    def restore(self, arrays: dict, record: dict) -> None:
+        """Take the arrays and the next free id of a checkpoint (the set's size may differ)."""
+        for k in ARRAY_FIELDS:
+            setattr(self, k, np.ascontiguousarray(arrays[f"particles.{k}"]))
+        self.next_id = record["next_id"]
+
     def counts_by_kind(self) -> dict[str, int]:
         codes, counts = np.unique(self.kind, return_counts=True)
         return {KIND_NAMES[int(c)]: int(k) for c, k in zip(codes, counts)}

@@ -221,14 +221,17 @@ def run_dam_break_impact(spacing_m: float = 0.01, end_time_s: float = 1.5, probe
 
 
 def running_mean(t_s, y, window_s: float) -> np.ndarray:
-    """The mean of y over the window_s centred on each sample (NaN samples left out)."""
-    t, y = np.asarray(t_s), np.asarray(y, float)
-    out = np.full(len(y), np.nan)
-    for i in range(len(y)):
-        sel = (np.abs(t - t[i]) <= window_s / 2) & np.isfinite(y)
-        if sel.any():
-            out[i] = y[sel].mean()
-    return out
+    """The mean of y over the window of window_s centred on each sample time (samples
+    need not be evenly spaced; NaN samples left out; NaN where the window holds none)."""
+    t, y = np.asarray(t_s, float), np.asarray(y, float)
+    ok = np.isfinite(y)
+    total = np.concatenate([[0.0], np.cumsum(np.where(ok, y, 0.0))])
+    count = np.concatenate([[0], np.cumsum(ok)])
+    lo = np.searchsorted(t, t - window_s / 2, side="left")
+    hi = np.searchsorted(t, t + window_s / 2, side="right")
+    n = count[hi] - count[lo]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, (total[hi] - total[lo]) / n, np.nan)
 
 
 def roughness(t_s, p, window_s: float = 0.1, after_s: float = 0.0) -> float:
@@ -363,16 +366,6 @@ def run_case(name: str, out_dir: Path, overrides=()) -> dict:
     case, _ = load_case(name, list(overrides))
     out = prepare_run_dir(Path(out_dir), overwrite=True)
     return Simulation(case, out).run()
-
-
-def running_mean(t: np.ndarray, y: np.ndarray, window_s: float) -> np.ndarray:
-    """Centred running mean of y over window_s (uniform samples; NaN ignored)."""
-    n = max(int(round(window_s / np.median(np.diff(t)))), 1)
-    ok = np.isfinite(y)
-    kernel = np.ones(n)
-    num = np.convolve(np.where(ok, y, 0.0), kernel, "same")
-    den = np.convolve(ok.astype(float), kernel, "same")
-    return num / np.maximum(den, 1)
 
 
 @dataclass

@@ -1,23 +1,18 @@
-"""Case files: a typed, validated schema with units in the key names.
+"""The case schema: every section and key of a case file, typed, with units in the
+key names, defaults and the range of each value (pydantic, unknown keys rejected).
 
-A case is a TOML file (see cases/*.toml). Unknown keys are rejected, physical
-ranges are checked, and every problem is reported as a CaseError whose message
-names the file, the key and what is wrong.
+A section checks itself (a rectangle's corners in order, a wave's required keys);
+the checks that span sections (everything inside the domain, walls thick enough for
+the kernel, a lattice that fits in memory) are in checks.py, run by Case.
 """
 from __future__ import annotations
 
-import tomllib
-from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+import math
+from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictStr, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictStr, model_validator
 
-BUILTIN_DIR = Path(__file__).parent / "cases"
-MAX_LATTICE_POINTS = 2.0e7
-
-
-class CaseError(ValueError):
-    """A case file is unreadable or invalid; the message is meant for the user."""
+from mpsfloe.config.checks import case_problem
 
 
 class Strict(BaseModel):
@@ -385,67 +380,10 @@ class Case(Strict):
     report: ReportCfg = ReportCfg()
 
     @model_validator(mode="after")
-    def _inside(self):
-        d = self.domain
-        eps = 1e-9
-        for k, r in enumerate(self.fluid_regions):
-            x0, x1, y0, y1 = r.bbox()
-            if x0 < d.x_min_m - eps or x1 > d.x_max_m + eps or y0 < d.y_min_m - eps or y1 > d.y_max_m + eps:
-                raise ValueError(f"fluid_regions.{k} ({r.name or r.type}) lies outside the domain")
-        margin = self.wall_margin_m
-        for k, s in enumerate(self.solids):
-            x0, x1, y0, y1 = s.bbox()
-            if isinstance(s, Tank):
-                x0, x1, y0 = x0 - margin, x1 + margin, y0 - margin
-            if (x0 < d.x_min_m - margin - eps or x1 > d.x_max_m + margin + eps
-                    or y0 < d.y_min_m - margin - eps or y1 > d.y_max_m + margin + eps):
-                raise ValueError(f"solids.{k} ({s.name or s.type}) lies outside the domain "
-                                 f"and its wall margin of {margin:g} m")
-        for k, b in enumerate(self.bodies):
-            for x, y in body_outline_points(b):
-                if not (d.x_min_m - eps <= x <= d.x_max_m + eps and d.y_min_m - eps <= y <= d.y_max_m + eps):
-                    raise ValueError(f"bodies.{k} ({b.name or 'body'}) lies outside the domain")
-        for k, r in enumerate(self.sinks):
-            x0, x1, y0, y1 = r.bbox()
-            if x0 < d.x_min_m - eps or x1 > d.x_max_m + eps or y0 < d.y_min_m - eps or y1 > d.y_max_m + eps:
-                raise ValueError(f"sinks.{k} ({r.name or r.type}) lies outside the domain")
-        for k, g in enumerate(self.gauges):
-            if not d.x_min_m <= g.x_m <= d.x_max_m or (g.y_m is not None and not d.y_min_m <= g.y_m <= d.y_max_m):
-                raise ValueError(f"gauges.{k} ({g.name or 'gauge'}) lies outside the domain")
-        w = self.wavemaker
-        if w is not None:
-            if not d.x_min_m < w.x_m < d.x_max_m:
-                raise ValueError("wavemaker.x_m lies outside the domain")
-            if w.y_min_m < d.y_min_m - eps or w.y_max_m > d.y_max_m + eps:
-                raise ValueError("the wavemaker (y_min_m to y_max_m) reaches outside the domain")
-        inf = self.inflow
-        if inf is not None:
-            rows = inf.rows or self.inflow_rows
-            if inf.x_m - rows * self.particles.spacing_m < d.x_min_m - eps or inf.x_m > d.x_max_m:
-                raise ValueError(f"the inflow block ({rows} rows behind inflow.x_m) reaches outside "
-                                 "the domain: move inflow.x_m downstream or the domain's x_min_m upstream")
-            if inf.y_min_m < d.y_min_m - eps or inf.y_min_m + inf.depth_m > d.y_max_m + eps:
-                raise ValueError("the inflow (y_min_m to y_min_m + depth_m) reaches outside the domain")
-            if inf.profile is not None and (inf.profile[0][0] > inf.y_min_m + eps
-                                            or inf.profile[-1][0] < inf.y_min_m + inf.depth_m - eps):
-                raise ValueError("inflow.profile must span y_min_m to y_min_m + depth_m")
-        if self.output.body_interval_s > 0.01 + 1e-12 and self.bodies:
-            raise ValueError("output.body_interval_s must be at most 0.01 s (100 samples per second)")
-        if self.mps.radius_laplacian_d < self.mps.radius_number_density_d:
-            raise ValueError("mps.radius_laplacian_d must be at least mps.radius_number_density_d")
-        spacing = self.particles.spacing_m
-        width, height = d.x_max_m - d.x_min_m, d.y_max_m - d.y_min_m
-        if min(width, height) / spacing < 4:
-            raise ValueError(f"particles.spacing_m = {spacing:g} m is too coarse for a "
-                             f"{width:g} m x {height:g} m domain")
-        lattice_points = (width / spacing + 20) * (height / spacing + 20)
-        if lattice_points > MAX_LATTICE_POINTS:
-            raise ValueError(f"particles.spacing_m = {spacing:g} m is too fine: the domain would hold "
-                             f"{lattice_points:.2g} lattice points (limit {MAX_LATTICE_POINTS:.0e})")
-        rows = self.particles.wall_rows + self.particles.dummy_rows
-        if rows <= self.mps.radius_laplacian_d - 1.0:
-            raise ValueError(f"particles.wall_rows + particles.dummy_rows = {rows} is thinner than the "
-                             f"Laplacian radius ({self.mps.radius_laplacian_d:g} d): walls need more rows")
+    def _consistent(self):
+        problem = case_problem(self)
+        if problem is not None:
+            raise ValueError(problem)
         return self
 
     @property
@@ -454,136 +392,9 @@ class Case(Strict):
         layer may be short of between rebuilds."""
         if self.inflow is not None and self.inflow.rows is not None:
             return self.inflow.rows
-        import math
         return int(math.ceil(self.mps.radius_laplacian_d)) + 2
 
     @property
     def wall_margin_m(self) -> float:
         """Thickness of wall + dummy rows, the band outside the domain walls may use."""
         return (self.particles.wall_rows + self.particles.dummy_rows) * self.particles.spacing_m
-
-
-def body_outline_points(b: BodyCfg):
-    """Corner points of every copy of a body (for the domain check)."""
-    import numpy as np
-    if b.shape == "rectangle":
-        hl, ht = b.length_m / 2, b.thickness_m / 2
-        a = np.deg2rad(b.angle_deg)
-        rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
-        pts = np.array([[-hl, -ht], [hl, -ht], [hl, ht], [-hl, ht]]) @ rot.T + np.asarray(b.center_m)
-    else:
-        pts = np.asarray(b.vertices_m, dtype=float)
-    out = []
-    for c in range(b.count):
-        out.extend((pts + c * np.asarray(b.pitch_m)).tolist())
-    return out
-
-
-# ------------------------------------------------------------------ loading
-
-def builtin_cases() -> dict[str, Path]:
-    return {p.stem: p for p in sorted(BUILTIN_DIR.glob("*.toml"))}
-
-
-def resolve_case_path(name_or_path: str) -> Path:
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
-        if not p.is_file():
-            raise CaseError(f"case file '{p}' does not exist")
-        return p
-    cases = builtin_cases()
-    if name_or_path in cases:
-        return cases[name_or_path]
-    raise CaseError(f"'{name_or_path}' is neither a case file nor a built-in case "
-                    f"(built-in: {', '.join(cases)})")
-
-
-def parse_override(text: str) -> tuple[list[str], Any]:
-    """'a.b.c=VALUE' -> (['a','b','c'], value); VALUE is read as TOML, else as a string."""
-    if "=" not in text:
-        raise CaseError(f"--set '{text}': expected KEY.PATH=VALUE")
-    key, raw = text.split("=", 1)
-    path = [k for k in key.strip().split(".") if k]
-    if not path:
-        raise CaseError(f"--set '{text}': empty key")
-    try:
-        value = tomllib.loads(f"v = {raw.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw.strip()
-    return path, value
-
-
-def apply_override(data: dict, path: list[str], value: Any, label: str) -> None:
-    node: Any = data
-    for k, key in enumerate(path[:-1]):
-        nxt = node[int(key)] if isinstance(node, list) and key.isdigit() and int(key) < len(node) else (
-            node.get(key) if isinstance(node, dict) else None)
-        if nxt is None:
-            if isinstance(node, dict):
-                nxt = node.setdefault(key, {})
-            else:
-                raise CaseError(f"--set {label}: no entry '{'.'.join(path[:k + 1])}'")
-        node = nxt
-    last = path[-1]
-    if isinstance(node, list):
-        if not (last.isdigit() and int(last) < len(node)):
-            raise CaseError(f"--set {label}: no entry '{'.'.join(path)}'")
-        node[int(last)] = value
-    elif isinstance(node, dict):
-        node[last] = value
-    else:
-        raise CaseError(f"--set {label}: '{'.'.join(path[:-1])}' is not a table")
-
-
-def _describe(err: dict) -> str:
-    loc = ".".join(str(p) for p in err["loc"] if not (isinstance(p, str) and p in
-                                                      ("rectangle", "polygon", "tank")))
-    kind = err["type"]
-    if kind == "missing":
-        what = "is missing" if "." in loc else "section is missing"
-        return f"'{loc}' {what}"
-    if kind == "extra_forbidden":
-        return f"unknown key '{loc}'"
-    msg = err["msg"]
-    if msg.startswith("Value error, "):
-        msg = msg[len("Value error, "):]
-    return f"'{loc}': {msg}" if loc else msg
-
-
-def validate_case(data: dict, source: str) -> Case:
-    try:
-        return Case.model_validate(data)
-    except ValidationError as exc:
-        errors = exc.errors()
-        first = _describe(errors[0])
-        more = f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})" if len(errors) > 1 else ""
-        raise CaseError(f"case file '{source}': {first}{more}") from None
-
-
-def apply_overrides(data: dict, overrides: list[str]) -> None:
-    """Apply --set KEY.PATH=VALUE items to a case dict, in order."""
-    for text in overrides:
-        keys, value = parse_override(text)
-        apply_override(data, keys, value, text)
-
-
-def load_case_data(data: dict, source: str, overrides: list[str] = ()) -> Case:
-    """Validate a case given as a dict (e.g. a run's case.json), after overrides."""
-    apply_overrides(data, overrides)
-    return validate_case(data, source)
-
-
-def load_case(name_or_path: str, overrides: list[str] = ()) -> tuple[Case, dict]:
-    """Read, override and validate a case. Returns (case, the raw dict as run)."""
-    path = resolve_case_path(name_or_path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise CaseError(f"case file '{path}': not valid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CaseError(f"case file '{path}': cannot be read: {exc}") from None
-    apply_overrides(data, overrides)
-    wave_file = data.get("wavemaker", {}).get("file") if isinstance(data.get("wavemaker"), dict) else None
-    if isinstance(wave_file, str) and not Path(wave_file).is_absolute():
-        data["wavemaker"]["file"] = str((path.parent / wave_file).resolve())  # relative to the case file
-    return validate_case(data, str(path)), data

@@ -1,0 +1,100 @@
+"""Loading a case: a built-in name or a TOML file, `--set KEY.PATH=VALUE` overrides
+applied once to the raw data, then validated (checks.validate_case)."""
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from mpsfloe.config.checks import CaseError, validate_case
+
+if TYPE_CHECKING:
+    from mpsfloe.config.schema import Case
+
+BUILTIN_DIR = Path(__file__).parent.parent / "cases"
+
+
+def builtin_cases() -> dict[str, Path]:
+    """The built-in cases (src/mpsfloe/cases/*.toml) by name."""
+    return {p.stem: p for p in sorted(BUILTIN_DIR.glob("*.toml"))}
+
+
+def resolve_case_path(name_or_path: str) -> Path:
+    """The file of a case given by path or by built-in name."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise CaseError(f"case file '{p}' does not exist")
+        return p
+    cases = builtin_cases()
+    if name_or_path in cases:
+        return cases[name_or_path]
+    raise CaseError(f"'{name_or_path}' is neither a case file nor a built-in case "
+                    f"(built-in: {', '.join(cases)})")
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """'a.b.c=VALUE' -> (['a','b','c'], value); VALUE is read as TOML, else as a string."""
+    if "=" not in text:
+        raise CaseError(f"--set '{text}': expected KEY.PATH=VALUE")
+    key, raw = text.split("=", 1)
+    path = [k for k in key.strip().split(".") if k]
+    if not path:
+        raise CaseError(f"--set '{text}': empty key")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return path, value
+
+
+def apply_override(data: dict, path: list[str], value: Any, label: str) -> None:
+    """Set data[path] = value; list items by index, missing tables created."""
+    node: Any = data
+    for k, key in enumerate(path[:-1]):
+        nxt = node[int(key)] if isinstance(node, list) and key.isdigit() and int(key) < len(node) else (
+            node.get(key) if isinstance(node, dict) else None)
+        if nxt is None:
+            if isinstance(node, dict):
+                nxt = node.setdefault(key, {})
+            else:
+                raise CaseError(f"--set {label}: no entry '{'.'.join(path[:k + 1])}'")
+        node = nxt
+    last = path[-1]
+    if isinstance(node, list):
+        if not (last.isdigit() and int(last) < len(node)):
+            raise CaseError(f"--set {label}: no entry '{'.'.join(path)}'")
+        node[int(last)] = value
+    elif isinstance(node, dict):
+        node[last] = value
+    else:
+        raise CaseError(f"--set {label}: '{'.'.join(path[:-1])}' is not a table")
+
+
+def apply_overrides(data: dict, overrides: list[str]) -> None:
+    """Apply --set KEY.PATH=VALUE items to a case dict, in order."""
+    for text in overrides:
+        keys, value = parse_override(text)
+        apply_override(data, keys, value, text)
+
+
+def load_case_data(data: dict, source: str, overrides: list[str] = ()) -> Case:
+    """Validate a case given as a dict (e.g. a run's case.json), after overrides."""
+    apply_overrides(data, overrides)
+    return validate_case(data, source)
+
+
+def load_case(name_or_path: str, overrides: list[str] = ()) -> tuple[Case, dict]:
+    """Read, override and validate a case. Returns (case, the raw dict as run)."""
+    path = resolve_case_path(name_or_path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"case file '{path}': not valid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CaseError(f"case file '{path}': cannot be read: {exc}") from None
+    apply_overrides(data, overrides)
+    wave_file = data.get("wavemaker", {}).get("file") if isinstance(data.get("wavemaker"), dict) else None
+    if isinstance(wave_file, str) and not Path(wave_file).is_absolute():
+        data["wavemaker"]["file"] = str((path.parent / wave_file).resolve())  # relative to the case file
+    return validate_case(data, str(path)), data
