@@ -88,6 +88,22 @@ def test_three_solvers_agree(tank):
     assert np.abs(x["cg_jacobi"] - x["direct"]).max() < 1e-7 * scale
 
 
+def test_extrapolated_guess_is_linear_in_the_last_two_solutions_and_forgotten_at_a_rebuild(tank):
+    """solver.initial_guess = "extrapolated": after two solves of b and 2 b the start of the
+    third is 2 x(2b) - x(b) = 3 x(b), which solves 3 b at once (0 iterations); a rebuild
+    (invalidate) forgets the history, and the passed start is used again."""
+    _, _, ppe = tank
+    solver = PressureSolver("cg_amg", 1e-8, 5000, initial_guess="extrapolated")
+    zero = np.zeros(ppe.A.shape[0])
+    x1 = solver.solve(ppe.A, ppe.b, zero).pressure
+    solver.solve(ppe.A, 2.0 * ppe.b, zero)
+    np.testing.assert_allclose(solver.guess(zero), 3.0 * x1, rtol=1e-6, atol=1e-6 * np.abs(x1).max())
+    assert solver.solve(ppe.A, 3.0 * ppe.b, zero).iterations <= 1
+    solver.invalidate()
+    assert solver.guess(zero) is zero
+    assert PressureSolver("cg_amg", 1e-8, 5000).guess(zero) is zero    # "previous": as passed
+
+
 def _reference_matrix(pos, role, unknown, surface, re_m, scale, density):
     """The PPE matrix by a plain double loop (no thin walls, no compressibility)."""
     n = int(unknown.max()) + 1

@@ -308,10 +308,13 @@ class PressureSolver:
     took right after the last build.
     """
 
-    def __init__(self, method: str, rtol: float, max_iterations: int, rebuild_factor: float = 2.0):
+    def __init__(self, method: str, rtol: float, max_iterations: int, rebuild_factor: float = 2.0,
+                 initial_guess: str = "previous"):
         if method not in ("cg_amg", "cg_jacobi", "direct"):
             raise ValueError(f"unknown solver method {method!r}")
         self.method = method
+        self.initial_guess = initial_guess
+        self.history: list[np.ndarray] = []   # the last two solutions since the last invalidate()
         self.rtol = rtol
         self.max_iterations = max_iterations
         self.rebuild_factor = rebuild_factor
@@ -320,7 +323,17 @@ class PressureSolver:
         self.builds = 0
 
     def invalidate(self) -> None:
+        """Forget the hierarchy and the solution history (the system's size or order changed)."""
         self.preconditioner = None
+        self.history = []
+
+    def guess(self, x0: np.ndarray) -> np.ndarray:
+        """The CG start: x0 (the last pressures as the step passes them), or with
+        initial_guess = "extrapolated" the linear extrapolation 2 p^n - p^(n-1) of the last
+        two solutions, once there are two since the last invalidate()."""
+        if self.initial_guess == "extrapolated" and len(self.history) == 2 and self.history[0].shape == x0.shape:
+            return 2.0 * self.history[1] - self.history[0]
+        return x0
 
     def solve(self, A, b, x0) -> SolveResult:
         """Solve A p = b from the warm start x0; raise PressureSolveError if it fails."""
@@ -331,6 +344,7 @@ class PressureSolver:
             x = spla.spsolve(A.tocsc(), b, permc_spec="MMD_AT_PLUS_A")
             return SolveResult(x, 1, float(np.linalg.norm(b - A @ x) / nb))
         Ac = _Csr(A)
+        x0 = self.guess(x0)
         if self.method == "cg_jacobi":
             inv_diag = 1.0 / A.diagonal()
             x, it, res, ok = pcg(Ac, b, x0, lambda r: inv_diag * r, self.rtol, self.max_iterations)
@@ -344,6 +358,7 @@ class PressureSolver:
                 self.fresh_iterations = it
             elif it > self.rebuild_factor * max(self.fresh_iterations, 5):
                 self.invalidate()
+        self.history = [*self.history[-1:], x]
         if not ok:
             raise PressureSolveError(
                 f"pressure solve ({self.method}) did not converge in {self.max_iterations} "

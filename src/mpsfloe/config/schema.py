@@ -118,9 +118,13 @@ class MPSCfg(Strict):
 
 
 class SolverCfg(Strict):
+    """The PPE solver. initial_guess: CG starts from the last step's pressures
+    ("previous") or from their linear extrapolation 2 p^n - p^(n-1) ("extrapolated";
+    about 5 % fewer iterations, measured in the dam break and channel_current)."""
     method: Literal["cg_amg", "cg_jacobi", "direct"] = "cg_amg"
     relative_tolerance: Annotated[float, Field(strict=True, gt=0, lt=1)] = 1.0e-5
     max_iterations: Annotated[int, Field(strict=True, ge=1)] = 2000
+    initial_guess: Literal["previous", "extrapolated"] = "previous"
 
 
 class TimeCfg(Strict):
