@@ -65,7 +65,7 @@ def test_cnoidal_tends_to_the_solitary_wave_as_m_goes_to_one():
 
 
 def test_short_single_wave_takes_the_sinusoidal_limit():
-    motion = waves.cnoidal_paddle(0.21, 1.0, 0.5)   # the seed's spilling case: no cnoidal m
+    motion = waves.cnoidal_paddle(0.21, 1.0, 0.5, theory="long_wave")   # the seed's spilling case: no cnoidal m
     assert "sinusoidal" in motion.description and motion.warning
     k = waves.linear_wavenumber(1.0, 0.5)
     c = 2 * math.pi / k / 1.0
@@ -96,3 +96,49 @@ def test_breaking_warnings():
     assert waves.breaking_warning(0.06, 0.2, None) is None
     assert waves.breaking_warning(0.1, 1.0, 0.5)               # H/L = 0.2
     assert waves.solitary_paddle(0.06, 0.2).warning is None
+
+
+def _crest(t, period):
+    """A smooth single crest of height 1 lasting one period (a sin^2 pulse)."""
+    return np.where((t >= 0) & (t <= period), np.sin(np.pi * np.clip(t, 0, period) / period) ** 2, 0.0)
+
+
+@pytest.mark.parametrize("period_s, depth_m", [(1.0, 0.5), (2.0, 0.5), (4.0, 0.2)])
+def test_linear_paddle_rebuilds_its_target_elevation(period_s, depth_m):
+    """eq. (L1): the paddle motion of a single crest, read back through linear theory
+    (the inverse transfer), gives the target elevation to 1e-3 of its height, on the
+    paddle's clock (the target delayed by one period, the lead linear theory needs)."""
+    t, xi = waves.linear_paddle(lambda tt: float(_crest(tt, period_s)), period_s, period_s, depth_m)
+    dt = t[1] - t[0]
+    u = np.gradient(xi, dt)
+    eta = waves.linear_paddle_elevation(u, dt, depth_m)
+    target = _crest(t - period_s, period_s)
+    assert np.abs(eta - target).max() < 1e-3
+
+
+def test_linear_paddle_gain_is_biesel_and_tends_to_the_long_wave_law():
+    """G(omega) = omega / F(kh) (Biesel's H/S at every frequency) and G(0) = sqrt(g/h); a
+    long, low crest (kh = 0.05) gets the linearised Goring stroke sqrt(g/h) * integral of
+    eta dt within 0.5 %."""
+    h, T = 0.5, 2.0
+    k = waves.linear_wavenumber(T, h)
+    omega = 2 * math.pi / T
+    assert waves.piston_velocity_gain(omega, h)[0] == pytest.approx(omega / waves.biesel_piston_ratio(k, h), rel=1e-12)
+    assert waves.piston_velocity_gain(0.0, h)[0] == pytest.approx(math.sqrt(9.81 / h))
+    assert waves.piston_velocity_gain(1e-4, h)[0] == pytest.approx(math.sqrt(9.81 / h), rel=1e-6)
+    long_T = 2 * math.pi / (0.05 / h * math.sqrt(9.81 * h))     # kh = 0.05
+    t, xi = waves.linear_paddle(lambda tt: 0.01 * float(_crest(tt, long_T)), long_T, long_T, h)
+    assert xi[-1] == pytest.approx(math.sqrt(9.81 / h) * 0.01 * long_T / 2, rel=5e-3)
+
+
+def test_paddle_theory_choice():
+    """theory = "auto": Goring's long-wave law in shallow water, linear theory at kh = 2.08
+    (the seed's spilling wave, T = 1 s in 0.5 m: kh = 2.08). The linear paddle's net stroke is the
+    zero-frequency gain times the crest's integral, sqrt(g / h) H T / 2 (the crest's mass
+    leaves as a long wave), larger than Goring's c H T / (2 h) at the crest's slower speed."""
+    assert "long-wave" in waves.cnoidal_paddle(0.04, 2.0, 0.2).description
+    deep = waves.cnoidal_paddle(0.1, 1.0, 0.5)
+    assert "linear paddle theory at kh = 2.08" in deep.description
+    assert deep.stroke_m == pytest.approx(math.sqrt(9.81 / 0.5) * 0.1 * 1.0 / 2, rel=2e-3)
+    assert "long-wave" in waves.solitary_paddle(0.06, 0.2).description
+    assert "linear" in waves.solitary_paddle(0.06, 0.2, theory="linear").description

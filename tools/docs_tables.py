@@ -180,8 +180,28 @@ def validation_measured(res: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def still_water_table(res: dict) -> str:
+    """Issue 12's still-water figures for each scheme (validation.still_water_summary,
+    floe_rest_summary), with the targets in the header."""
+    sw = res.get("still_water")
+    if not sw:
+        return "(not measured yet: run `mpsfloe validate --only still_water`)\n"
+    lines = ["| hydrostatic tank and floe_at_rest, d = 1 cm, to 5 s | rms speed, 4-5 s (target <= 0.01 m/s) "
+             "| largest speed, 4-5 s (<= 0.05 m/s) | interior pressure, rms error (<= 2 %) | bed probe range "
+             "after 1 s (<= 2 % of rho g H) | bed wall row | floe tilt after 1 s (<= 1 degree) "
+             "| floe heave after 1 s (within 0.2 d) | floe drift |", "|---" * 9 + "|"]
+    for name, v in sw.items():
+        floe = (f"{v['floe_tilt_deg']:.2f} degrees | {v['floe_heave_d'][0]:+.2f} to {v['floe_heave_d'][1]:+.2f} d | "
+                f"{100 * v['floe_drift_m']:.2f} cm") if "floe_tilt_deg" in v else "– | – | –"
+        lines.append(f"| {name} | {v['rms_speed_m_s']:.4f} m/s | {v['max_speed_m_s']:.3f} m/s | "
+                     f"{100 * v['pressure_rms_rel_error']:.1f} % ({span(v['pressure_rel_error_range'])}) | "
+                     f"{100 * v['bed_probe_range_rel']:.0f} % | {pct(v['bed_wall_rel_error'])} | {floe} |")
+    return "\n".join(lines) + "\n"
+
+
 TARGETS = {"validation": (ROOT / "README.md", readme_validation),
-           "measured": (ROOT / "docs" / "validation.md", validation_measured)}
+           "measured": (ROOT / "docs" / "validation.md", validation_measured),
+           "still_water": (ROOT / "docs" / "validation.md", still_water_table)}
 
 
 def render(path: Path, res: dict) -> str:

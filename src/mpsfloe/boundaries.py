@@ -57,9 +57,9 @@ def read_timeseries(path: str) -> PaddleMotion:
 def paddle_motion(cfg: WavemakerCfg, g_m_s2: float):
     """The paddle motion the case asks for (mpsfloe.waves)."""
     if cfg.wave == "solitary":
-        return solitary_paddle(cfg.height_m, cfg.depth_m, g_m_s2)
+        return solitary_paddle(cfg.height_m, cfg.depth_m, g_m_s2, theory=cfg.theory)
     if cfg.wave == "cnoidal":
-        return cnoidal_paddle(cfg.height_m, cfg.period_s, cfg.depth_m, g_m_s2)
+        return cnoidal_paddle(cfg.height_m, cfg.period_s, cfg.depth_m, g_m_s2, theory=cfg.theory)
     if cfg.wave == "regular":
         return regular_paddle(cfg.height_m, cfg.period_s, cfg.depth_m, cfg.ramp_periods, g_m_s2)
     if cfg.wave == "timeseries":

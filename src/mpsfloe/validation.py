@@ -44,6 +44,7 @@ class HydrostaticResult:
     exact_Pa: list = field(default_factory=list)
     bottom_wall_Pa: float = 0.0                          # time-averaged first wall row below the bed
     bottom_exact_Pa: float = 0.0
+    bed_probe_Pa: list = field(default_factory=list)     # every step, at the bed's middle (y = 0)
     crossed_wall: int = 0
     particle_count_changed: bool = False
 
@@ -64,11 +65,13 @@ def run_hydrostatic(spacing_m: float = 0.01, end_time_s: float = 1.0, overrides=
     pcnt = np.zeros(len(bins) - 1)
     bottom = []
     rho_g = case.fluid.density_kg_m3 * case.fluid.gravity_m_s2
+    from mpsfloe.gauges import point_pressure
 
     def observe(sim):
         s = sim.particles
         f = s.kind == FLUID
         speed = np.hypot(*s.vel_m_s[f].T)
+        res.bed_probe_Pa.append(point_pressure(s, (0.5 * (x0 + x1), 0.0), sim.model.re_nd_m))
         y = s.pos_m[f, 1]
         res.times_s.append(sim.time_s)
         res.max_speed_m_s.append(float(speed.max()))
@@ -94,6 +97,90 @@ def run_hydrostatic(spacing_m: float = 0.01, end_time_s: float = 1.0, overrides=
     res.bottom_exact_Pa = rho_g * (H + d / 2)
     res.particle_count_changed = sim.particles.count != n_start
     return res
+
+
+def still_water_summary(res: HydrostaticResult, window_s: float = 1.0, settle_s: float = 1.0) -> dict:
+    """Issue 12's still-water figures of a hydrostatic run: over its last window_s the
+    rms (time-rms of the fluid rms speed) and largest speed; the rms over the bands (from
+    the deepest to H - 4.5 d) of the time-averaged pressure's relative error; and the
+    bed probe's range after settle_s as a fraction of rho g H."""
+    t = np.array(res.times_s)
+    late = t >= t[-1] - window_s - 1e-9
+    rms = np.array(res.rms_speed_m_s)
+    y = np.array(res.bin_centres_m)
+    rel = (np.array(res.pressure_Pa) - res.exact_Pa) / np.array(res.exact_Pa)
+    interior = y <= res.depth_m - 4.5 * res.spacing_m
+    probe = np.array(res.bed_probe_Pa, float)[t >= settle_s]
+    rho_g_H = res.bottom_exact_Pa * res.depth_m / (res.depth_m + res.spacing_m / 2)
+    return {"end_time_s": float(t[-1]), "rms_speed_m_s": float(np.sqrt(np.mean(rms[late] ** 2))),
+            "max_speed_m_s": float(np.max(np.array(res.max_speed_m_s)[late])),
+            "pressure_rms_rel_error": float(np.sqrt(np.mean(rel[interior] ** 2))),
+            "pressure_rel_error_range": [float(rel[interior].min()), float(rel[interior].max())],
+            "bed_probe_range_rel": float((np.nanmax(probe) - np.nanmin(probe)) / rho_g_H),
+            "bed_wall_rel_error": res.bottom_wall_Pa / res.bottom_exact_Pa - 1.0}
+
+
+@dataclass
+class FloeRestResult:
+    spacing_m: float
+    times_s: list = field(default_factory=list)
+    angle_deg: list = field(default_factory=list)
+    heave_m: list = field(default_factory=list)    # centroid y minus its equilibrium
+    drift_m: list = field(default_factory=list)    # centroid x minus its start
+
+
+def run_floe_at_rest(spacing_m: float = 0.01, end_time_s: float = 5.0, overrides=()) -> FloeRestResult:
+    """The built-in `floe_at_rest` (the seed's floe in a calm tank) to end_time_s: the
+    floe's angle, heave (centroid height minus still level - draft + thickness/2, the
+    draft s.g. x thickness) and drift at every step."""
+    case, _ = load_case("floe_at_rest", [f"particles.spacing_m={spacing_m}", f"time.end_time_s={end_time_s}",
+                                         *overrides])
+    b = case.bodies[0]
+    y_eq = case.fluid_regions[0].y_max_m - b.specific_gravity * b.thickness_m + b.thickness_m / 2
+    sim = Simulation(case)
+    x_start = float(sim.bodies.centroid_m[0, 0])
+    res = FloeRestResult(spacing_m=spacing_m)
+
+    def observe(sim):
+        res.times_s.append(sim.time_s)
+        res.angle_deg.append(math.degrees(sim.bodies.angle_rad[0]))
+        res.heave_m.append(float(sim.bodies.centroid_m[0, 1]) - y_eq)
+        res.drift_m.append(float(sim.bodies.centroid_m[0, 0]) - x_start)
+
+    sim.run(observe=observe)
+    return res
+
+
+def floe_rest_summary(res: FloeRestResult, settle_s: float = 1.0) -> dict:
+    """Issue 12's floe figures after settle_s: the largest tilt, the heave range in d and
+    the largest drift."""
+    t = np.array(res.times_s)
+    late = t >= settle_s
+    heave = np.array(res.heave_m)[late] / res.spacing_m
+    return {"floe_tilt_deg": float(np.abs(np.array(res.angle_deg)[late]).max()),
+            "floe_heave_d": [float(heave.min()), float(heave.max())],
+            "floe_drift_m": float(np.abs(np.array(res.drift_m)[late]).max())}
+
+
+def plot_still_water(hydros: dict[str, HydrostaticResult], floes: dict[str, FloeRestResult], path: Path) -> None:
+    """The hydrostatic tank's rms speed and the floe's tilt against time, per scheme."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4))
+    for name, h in hydros.items():
+        a.semilogy(h.times_s, h.rms_speed_m_s, label=name)
+    a.axhline(0.01, color="k", ls=":", lw=1, label="target 0.01 m/s")
+    a.set(xlabel="t (s)", ylabel="fluid rms speed (m/s)", title="hydrostatic tank, d = 1 cm")
+    a.legend(fontsize=8)
+    for name, f in floes.items():
+        b.plot(f.times_s, f.angle_deg, label=name)
+    b.axhspan(-1, 1, color="0.9", label="target +-1 degree")
+    b.set(xlabel="t (s)", ylabel="floe angle (degrees)", title="floe_at_rest, d = 1 cm")
+    b.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 @dataclass
@@ -495,7 +582,7 @@ def plot_channel(run_dir: Path, path: Path) -> None:
     plt.close(fig)
 
 
-VALIDATIONS = ("hydrostatic", "plate", "impact", "dam_break", "channel", "waves")
+VALIDATIONS = ("hydrostatic", "still_water", "plate", "impact", "dam_break", "channel", "waves")
 
 
 def validate_all(out_dir: Path, only=None) -> dict:
@@ -515,6 +602,15 @@ def validate_all(out_dir: Path, only=None) -> dict:
             "pressure_rel_error": ((np.array(hydro.pressure_Pa) - hydro.exact_Pa) / hydro.exact_Pa).tolist(),
             "bin_centres_m": hydro.bin_centres_m, "max_speed_m_s": max(hydro.max_speed_m_s),
             "final_rms_speed_m_s": hydro.rms_speed_m_s[-1]}
+    if "still_water" in wanted:
+        refined = ['mps.scheme="refined"']
+        perturbed = [*refined, "particles.start_velocity_noise_m_s=0.001", "particles.seed=3"]
+        hydros = {name: run_hydrostatic(0.01, 5.0, over) for name, over in
+                  (("standard", []), ("refined", refined), ("refined, 1 mm/s start", perturbed))}
+        floes = {name: run_floe_at_rest(0.01, 5.0, over) for name, over in (("standard", []), ("refined", refined))}
+        plot_still_water(hydros, floes, out_dir / "still_water.png")
+        summary["still_water"] = {name: still_water_summary(h) | (floe_rest_summary(floes[name]) if name in floes else {})
+                                  for name, h in hydros.items()}
     if "plate" in wanted:
         summary["plate"] = asdict(run_plate_at_rest(0.01, 2.0))
     if "impact" in wanted:

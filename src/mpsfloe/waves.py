@@ -21,7 +21,14 @@ so its total stroke is the integral of c eta / (h + eta) over the wave.
   A *single wave of cnoidal form* (the seed's experiments) is one crest of that profile,
   eta = H cn^2(2 K (t / T - 1/2) | m) for 0 <= t <= T at the paddle, zero before and after.
 * regular linear waves: omega^2 = g k tanh(k h), piston transfer function (Biesel 1951)
-      H / S = 2 (cosh 2kh - 1) / (sinh 2kh + 2kh)
+      H / S = 2 (cosh 2kh - 1) / (sinh 2kh + 2kh) = F(kh)
+* any transient target elevation eta(t) at the paddle, by linear theory at every
+  frequency (wavemaker.theory = "linear"): the progressive wave of a piston moving as
+  xi = X sin(omega t) is eta = F(kh) X cos(omega t) at its face, in phase with the paddle's
+  velocity, so the velocity is
+      U(omega) = G(omega) eta(omega),  G = omega / F(k h),  G(0) = sqrt(g / h)          (L1)
+  for every Fourier component of eta, each with its own k from the dispersion relation;
+  G tends to sqrt(g / h) = c / h as kh -> 0, the linearised Goring law (G1).
 """
 from __future__ import annotations
 
@@ -165,6 +172,81 @@ def biesel_piston_ratio(k_1_m: float, depth_m: float) -> float:
     return 2.0 * (math.cosh(kh2) - 1.0) / (math.sinh(kh2) + kh2)
 
 
+def linear_kh(omega_rad_s, depth_m: float, g_m_s2: float = 9.81) -> np.ndarray:
+    """kh from omega^2 h / g = kh tanh(kh) for an array of omega >= 0 (0 at omega = 0):
+    Newton from the larger of the shallow and deep limits."""
+    x = np.asarray(omega_rad_s, dtype=float) ** 2 * depth_m / g_m_s2
+    kh = np.maximum(x, np.sqrt(x))
+    pos = kh > 0
+    for _ in range(60):
+        th = np.tanh(kh[pos])
+        kh[pos] -= (kh[pos] * th - x[pos]) / (th + kh[pos] * (1.0 - th ** 2))
+    return kh
+
+
+def piston_velocity_gain(omega_rad_s, depth_m: float, g_m_s2: float = 9.81) -> np.ndarray:
+    """G(omega) = omega / F(k h) of eq. (L1): the paddle velocity per unit of the
+    progressive wave's elevation at the paddle; sqrt(g / h) at omega = 0."""
+    omega = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
+    gain = np.full(omega.shape, math.sqrt(g_m_s2 / depth_m))
+    w = omega[omega > 0]
+    kh2 = np.minimum(2.0 * linear_kh(w, depth_m, g_m_s2), 700.0)   # F -> 2 in deep water; no overflow
+    ratio = 2.0 * (np.cosh(kh2) - 1.0) / (np.sinh(kh2) + kh2)
+    gain[omega > 0] = w / ratio
+    return gain
+
+
+def linear_paddle_velocity(eta_m: np.ndarray, dt_s: float, depth_m: float, g_m_s2: float = 9.81,
+                           pad: int = 4) -> np.ndarray:
+    """The paddle velocity of eq. (L1) for elevation samples eta_m every dt_s (the target
+    at the paddle, zero before and after): each rfft component times G, the record padded
+    with zeros to `pad` times its length (at least) so the periodic transform does not wrap."""
+    n = len(eta_m)
+    size = 1 << int(math.ceil(math.log2(pad * n)))
+    spectrum = np.fft.rfft(np.asarray(eta_m, dtype=float), size)
+    omega = 2.0 * math.pi * np.fft.rfftfreq(size, dt_s)
+    return np.fft.irfft(spectrum * piston_velocity_gain(omega, depth_m, g_m_s2), size)[:n]
+
+
+def linear_paddle_elevation(velocity_m_s: np.ndarray, dt_s: float, depth_m: float, g_m_s2: float = 9.81,
+                            pad: int = 4) -> np.ndarray:
+    """The inverse of linear_paddle_velocity: the progressive elevation at the paddle that
+    linear theory gives for a paddle velocity record (for checks)."""
+    n = len(velocity_m_s)
+    size = 1 << int(math.ceil(math.log2(pad * n)))
+    spectrum = np.fft.rfft(np.asarray(velocity_m_s, dtype=float), size)
+    omega = 2.0 * math.pi * np.fft.rfftfreq(size, dt_s)
+    return np.fft.irfft(spectrum / piston_velocity_gain(omega, depth_m, g_m_s2), size)[:n]
+
+
+def linear_elevation_at(distance_m: float, velocity_m_s: np.ndarray, dt_s: float, depth_m: float,
+                        g_m_s2: float = 9.81, pad: int = 4) -> np.ndarray:
+    """The progressive elevation, by linear theory, at distance_m in front of a piston
+    whose velocity record is velocity_m_s (every dt_s, from rest): each component
+    eta(omega) = U(omega) / G(omega) at the paddle, carried by exp(-i k x) (the evanescent
+    modes, confined to about a depth from the paddle, left out)."""
+    n = len(velocity_m_s)
+    size = 1 << int(math.ceil(math.log2(pad * n)))
+    spectrum = np.fft.rfft(np.asarray(velocity_m_s, dtype=float), size)
+    omega = 2.0 * math.pi * np.fft.rfftfreq(size, dt_s)
+    phase = np.exp(-1j * linear_kh(omega, depth_m, g_m_s2) / depth_m * distance_m)
+    return np.fft.irfft(spectrum / piston_velocity_gain(omega, depth_m, g_m_s2) * phase, size)[:n]
+
+
+def linear_paddle(eta_at, duration_s: float, period_s: float, depth_m: float, g_m_s2: float = 9.81,
+                  samples_per_period: int = 400) -> tuple[np.ndarray, np.ndarray]:
+    """(t, xi) of the piston that makes the target eta_at(t) (0 <= t <= duration_s) by
+    eq. (L1). Linear theory is not causal at the paddle: the motion starts one period
+    before the target and ends one period after it, so the target's elevation at the
+    paddle is eta_at(t - period_s) on the returned clock."""
+    dt = period_s / samples_per_period
+    t = np.arange(0.0, duration_s + 2.0 * period_s + 0.5 * dt, dt)
+    eta = np.array([eta_at(tt - period_s) if 0.0 <= tt - period_s <= duration_s else 0.0 for tt in t])
+    u = linear_paddle_velocity(eta, dt, depth_m, g_m_s2)
+    xi = np.concatenate([[0.0], np.cumsum(0.5 * (u[1:] + u[:-1]) * dt)])
+    return t, xi
+
+
 def breaking_warning(height_m: float, depth_m: float, wavelength_m: float | None) -> str | None:
     """A message when the requested wave breaks at the paddle, else None.
 
@@ -224,28 +306,45 @@ def goring_motion(eta_at, celerity_m_s: float, depth_m: float, t_end_s: float,
 
 
 def solitary_paddle(height_m: float, depth_m: float, g_m_s2: float = 9.81,
-                    extent: float = 3.8) -> PaddleMotion:
-    """Goring's paddle for a solitary wave: the crest passes the mid-stroke at t0, where
-    kappa (c t0 - S/2) = `extent` (sech^2(3.8) = 0.2 % of H); the motion lasts 2 t0."""
+                    extent: float = 3.8, theory: str = "auto") -> PaddleMotion:
+    """The paddle for a solitary wave. theory "long_wave" (and "auto": a solitary wave is
+    a long wave): Goring's law, the crest passing the mid-stroke at t0, where
+    kappa (c t0 - S/2) = `extent` (sech^2(3.8) = 0.2 % of H), the motion lasting 2 t0;
+    "linear": eq. (L1) for the crest's elevation at the paddle, H sech^2(kappa c (t - t0)),
+    each frequency through the piston transfer function of its kh."""
     k = solitary_kappa(height_m, depth_m)
     c = solitary_celerity(height_m, depth_m, g_m_s2)
     stroke = solitary_stroke(height_m, depth_m)
     t0 = (extent / k + 0.5 * stroke) / c
+    if theory == "linear":
+        width_s = 2.0 * extent / (k * c)
+        t, xi = linear_paddle(lambda tt: height_m / math.cosh(k * c * (tt - 0.5 * width_s)) ** 2,
+                              width_s, 0.5 * width_s, depth_m, g_m_s2)
+        return PaddleMotion(t, xi, f"solitary wave H = {height_m:g} m in h = {depth_m:g} m "
+                            f"(linear paddle theory, stroke {xi[-1]:.4f} m)",
+                            breaking_warning(height_m, depth_m, None))
 
     def eta(xi, t):
         return height_m / math.cosh(k * (xi - 0.5 * stroke - c * (t - t0))) ** 2
 
     t, xi = goring_motion(eta, c, depth_m, 2.0 * t0)
     return PaddleMotion(t, xi, f"solitary wave H = {height_m:g} m in h = {depth_m:g} m "
-                        f"(stroke {stroke:.4f} m)",
+                        f"(long-wave paddle theory, stroke {stroke:.4f} m)",
                         breaking_warning(height_m, depth_m, None))
 
 
+LONG_WAVE_KH = 0.5   # theory = "auto": Goring's long-wave law below this kh, linear theory above
+
+
 def cnoidal_paddle(height_m: float, period_s: float, depth_m: float,
-                   g_m_s2: float = 9.81) -> PaddleMotion:
-    """The paddle for a single wave of cnoidal form: eq. (G1) with eta the single crest
-    at the paddle and the wave's own celerity L / T. A period too short for cnoidal
-    theory takes its m -> 0 limit, one sinusoidal crest with the linear celerity."""
+                   g_m_s2: float = 9.81, theory: str = "auto") -> PaddleMotion:
+    """The paddle for a single wave of cnoidal form. theory "long_wave": eq. (G1) with eta
+    the single crest at the paddle and the wave's own celerity L / T (Goring's law, which
+    assumes the velocity uniform over the depth); "linear": eq. (L1), every frequency of
+    the crest through the piston transfer function of its own kh (the motion starts one
+    period before the crest, see linear_paddle); "auto": long_wave when kh < LONG_WAVE_KH
+    at the wave's period, else linear. A period too short for cnoidal theory takes its
+    m -> 0 limit, one sinusoidal crest with the linear celerity."""
     try:
         wave = cnoidal_wave(height_m, period_s, depth_m, g_m_s2)
         form = f"m = 1 - {1 - wave.m:.3g}"
@@ -254,8 +353,16 @@ def cnoidal_paddle(height_m: float, period_s: float, depth_m: float,
         wave = sinusoidal_limit(height_m, period_s, depth_m, g_m_s2)
         form = "m -> 0, sinusoidal crest"
         note = f"{exc}; the single wave takes the sinusoidal (m -> 0) limit"
-    t, xi = goring_motion(lambda xi, tt: float(single_cnoidal_elevation(tt, wave)),
-                          wave.celerity_m_s, depth_m, period_s)
+    kh = linear_wavenumber(period_s, depth_m, g_m_s2) * depth_m
+    if theory == "auto":
+        theory = "long_wave" if kh < LONG_WAVE_KH else "linear"
+    if theory == "linear":
+        t, xi = linear_paddle(lambda tt: float(single_cnoidal_elevation(tt, wave)), period_s, period_s,
+                              depth_m, g_m_s2)
+    else:
+        t, xi = goring_motion(lambda xi, tt: float(single_cnoidal_elevation(tt, wave)),
+                              wave.celerity_m_s, depth_m, period_s)
+    form = f"{form}, {theory.replace('_', '-')} paddle theory at kh = {kh:.2f}"
     warning = breaking_warning(height_m, depth_m, wave.wavelength_m)
     if note:
         warning = f"{note}; {warning}" if warning else note

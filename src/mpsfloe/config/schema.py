@@ -288,7 +288,10 @@ class WavemakerCfg(Strict):
     wave of cnoidal form; height_m, period_s), "regular" (linear waves through Biesel's
     transfer function; height_m, period_s, ramp_periods), "timeseries" (a CSV file of
     time_s, displacement_m), or "still" (the paddle stays put). depth_m is the still-water
-    depth at the paddle; the wave starts at start_time_s."""
+    depth at the paddle; the wave starts at start_time_s. theory (solitary and cnoidal):
+    "long_wave" (Goring's law, the velocity uniform over the depth), "linear" (every
+    frequency of the target through the piston transfer function of its own kh; waves.py
+    eq. L1) or "auto" (solitary: long_wave; cnoidal: long_wave below kh = 0.5, else linear)."""
     x_m: Finite
     y_min_m: Finite
     y_max_m: Finite
@@ -297,6 +300,7 @@ class WavemakerCfg(Strict):
     height_m: Positive | None = None
     period_s: Positive | None = None
     ramp_periods: Annotated[float, Field(strict=True, ge=0)] = 2.0
+    theory: Literal["auto", "long_wave", "linear"] = "auto"
     file: StrictStr | None = None
     start_time_s: NonNegative = 0.0
 
