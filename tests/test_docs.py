@@ -26,6 +26,7 @@ def test_the_check_notices_a_stale_table(tmp_path, monkeypatch):
     monkeypatch.setitem(docs_tables.TARGETS, "validation", (readme, docs_tables.readme_validation))
     monkeypatch.setitem(docs_tables.TARGETS, "measured", (readme, docs_tables.validation_measured))
     monkeypatch.setitem(docs_tables.TARGETS, "still_water", (readme, docs_tables.still_water_table))
+    monkeypatch.setitem(docs_tables.TARGETS, "paddle_theory", (readme, docs_tables.paddle_theory_table))
     assert docs_tables.main(["--check"]) == 1
     assert docs_tables.main([]) == 0 and "| old |" not in readme.read_text()
     assert docs_tables.main(["--check"]) == 0

@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from mpsfloe.validation import front_errors, release_offset, run_dam_break, run_hydrostatic
+from mpsfloe.validation import front_errors, release_offset, run_dam_break, run_hydrostatic, run_short_crest
 
 pytestmark = pytest.mark.slow    # whole-case simulations: `make test-fast` leaves them out
 
@@ -184,3 +184,16 @@ def test_dam_break_impact_pressure_rises_plateaus_and_decays(impact):
     assert impact["peak_Pa"] > 2.0 * 1000 * 9.81 * 0.5            # the impact, above twice rho g 2L
     assert w["0.3-0.5"] > w["0.5-0.7"] > w["1-1.5"] > 0.0
     assert 0.2 * 1000 * 9.81 * 0.5 < w["0.7-1"] < 1000 * 9.81 * 0.5   # the plateau: a fraction of rho g 2L
+
+
+def test_linear_paddle_theory_delivers_a_short_crest(tmp_path):
+    """wavemaker.theory = "linear" (waves.py eq. L1): one crest of H = 3 cm, T = 0.6 s
+    (kh = 2.25, far from a long wave) in the flat solitary_wave tank, d = 1 cm. Linear
+    theory fed with the paddle's recorded motion gives H at the paddle, and the MPS crest
+    0.5 m out is at least 75 % of H (measured 85 %; with Goring's law 47 %) and within 25 %
+    of what linear theory gives there (measured +12 %)."""
+    r = run_short_crest(tmp_path / "crest", "linear")
+    assert r["linear_at_paddle_m"] == pytest.approx(0.03, rel=0.03)
+    g1 = r["gauges"]["G1"]
+    assert g1["crest_m"] >= 0.75 * 0.03, g1
+    assert abs(g1["crest_m"] / g1["linear_m"] - 1.0) < 0.25, g1

@@ -142,3 +142,18 @@ def test_paddle_theory_choice():
     assert deep.stroke_m == pytest.approx(math.sqrt(9.81 / 0.5) * 0.1 * 1.0 / 2, rel=2e-3)
     assert "long-wave" in waves.solitary_paddle(0.06, 0.2).description
     assert "linear" in waves.solitary_paddle(0.06, 0.2, theory="linear").description
+
+
+def test_two_gauge_separation_recovers_incident_and_reflected_amplitudes():
+    """Goda & Suzuki (1976): a synthetic partial standing wave, incident 2 cm and reflected
+    0.6 cm with an arbitrary phase, sampled at two gauges a fifth of a wavelength apart
+    over ten periods and a bit: both amplitudes come back to 1e-3 of the incident one."""
+    T, h = 1.2, 0.3
+    k = waves.linear_wavenumber(T, h)
+    omega = 2 * math.pi / T
+    t = np.arange(0.0, 10.3 * T, T / 200)
+    dl = 0.2 * 2 * math.pi / k
+    def eta(x):
+        return 0.02 * np.cos(omega * t - k * x + 0.4) + 0.006 * np.cos(omega * t + k * x + 1.9)
+    a_i, a_r = waves.incident_reflected(t, eta(1.0), eta(1.0 + dl), T, dl, h)
+    assert a_i == pytest.approx(0.02, abs=2e-5) and a_r == pytest.approx(0.006, abs=2e-5)

@@ -84,6 +84,34 @@ def impact_rows(impact: dict) -> list[tuple[str, str, str]]:
              f"as expected in both schemes; roughness (rms about the 0.1 s mean): {rough}")]
 
 
+def still_water_rows(sw: dict) -> list[tuple[str, str, str]]:
+    """Issue 12's still-water figures, refined against standard."""
+    if "standard" not in sw or "refined" not in sw:
+        return []
+    st, rf = sw["standard"], sw["refined"]
+    return [("still water over 4-5 s, hydrostatic tank (d = 1 cm), refined scheme", "rms <= 0.01 m/s, largest <= 0.05 m/s",
+             f"{rf['rms_speed_m_s']:.4f} m/s rms, {rf['max_speed_m_s']:.3f} m/s at most "
+             f"(standard: {st['rms_speed_m_s']:.3f}, {st['max_speed_m_s']:.2f})"),
+            ("floe at rest after 1 s (floe_at_rest, d = 1 cm), refined scheme", "tilt <= 1 degree",
+             f"{rf['floe_tilt_deg']:.1f} degrees, drift {100 * rf['floe_drift_m']:.2f} cm "
+             f"(standard: {st['floe_tilt_deg']:.1f} degrees, {100 * st['floe_drift_m']:.1f} cm)")]
+
+
+def paddle_rows(runs: dict) -> list[tuple[str, str, str]]:
+    """The short crest of each paddle law at the first gauge."""
+    if "linear" not in runs:
+        return []
+    lin = runs["linear"]
+    g = next(iter(lin["gauges"].values()))
+    row = (f"single short crest (kh = {lin['kh']:.2f}), linear paddle law, {g['distance_m']:g} m out",
+           "H, and linear theory from the paddle's motion",
+           f"{100 * g['crest_m'] / lin['height_m']:.0f} % of H, {pct(g['crest_m'] / g['linear_m'] - 1)} against linear theory")
+    if "long_wave" in runs:
+        gl = next(iter(runs["long_wave"]["gauges"].values()))
+        row = (*row[:2], f"{row[2]} (Goring's law: {100 * gl['crest_m'] / lin['height_m']:.0f} % of H)")
+    return [row]
+
+
 def readme_validation(res: dict) -> str:
     h = hydrostatic_rows(res["hydrostatic"])
     dams = dam_rows(res["dam_break"])
@@ -110,6 +138,8 @@ def readme_validation(res: dict) -> str:
         *[(f"dam-break front with one start-time offset, T >= 0.8, {label}", "Martin & Moyce (1952)", off)
           for label, _, _, off in dams],
         *impact_rows(res.get("impact", {})),
+        *still_water_rows(res.get("still_water", {})),
+        *paddle_rows(res.get("paddle_theory", {})),
         ("floe draft at d = 1 cm and 0.5 cm", "3.64 cm", "within 0.3 d"),
         ("free flight of a spinning floe", "x0 + v t + g t^2/2, theta0 + omega t", "to 1e-9"),
         ("wave theory: Goring stroke, cnoidal limits m -> 0 and m -> 1, Biesel, dispersion", "closed forms",
@@ -199,9 +229,31 @@ def still_water_table(res: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def paddle_theory_table(res: dict) -> str:
+    """The short crest from each paddle law (validation.run_short_crest)."""
+    runs = res.get("paddle_theory")
+    if not runs:
+        return "(not measured yet: run `mpsfloe validate --only waves`)\n"
+    first = next(iter(runs.values()))
+    g = first["gauges"]
+    lines = [f"A single crest of H = {first['height_m']:g} m, T = {first['period_s']:g} s (kh = {first['kh']:.2f}) "
+             f"asked for at the paddle, d = {first['spacing_m'] * 100:g} cm; the MPS crest at each gauge beside "
+             "linear theory's from the paddle's recorded motion:", "",
+             "| paddle theory | linear theory at the paddle | " + " | ".join(
+                 f"{k} ({v['distance_m']:g} m): MPS / linear theory" for k, v in g.items()) + " |",
+             "|---" * (len(g) + 2) + "|"]
+    for name, r in runs.items():
+        H = r["height_m"]
+        cells = " | ".join(f"{v['crest_m']:.4f} m ({100 * v['crest_m'] / H:.0f} % of H) / {v['linear_m']:.4f} m"
+                           for v in r["gauges"].values())
+        lines.append(f"| {name} | {r['linear_at_paddle_m']:.4f} m ({100 * r['linear_at_paddle_m'] / H:.0f} %) | {cells} |")
+    return "\n".join(lines) + "\n"
+
+
 TARGETS = {"validation": (ROOT / "README.md", readme_validation),
            "measured": (ROOT / "docs" / "validation.md", validation_measured),
-           "still_water": (ROOT / "docs" / "validation.md", still_water_table)}
+           "still_water": (ROOT / "docs" / "validation.md", still_water_table),
+           "paddle_theory": (ROOT / "docs" / "validation.md", paddle_theory_table)}
 
 
 def render(path: Path, res: dict) -> str:

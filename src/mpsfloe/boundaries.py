@@ -296,6 +296,33 @@ class Sinks(Component):
         self.removed = record["removed"]
 
 
+def damping_rate_1_s(x_m: np.ndarray, x_start_m: float, x_end_m: float, strength_1_s: float) -> np.ndarray:
+    """The damping rate of a zone at x: strength s^2, s = (x - x_start) / (x_end - x_start)
+    clipped to [0, 1]."""
+    frac = np.clip((np.asarray(x_m) - x_start_m) / (x_end_m - x_start_m), 0.0, 1.0)
+    return strength_1_s * frac ** 2
+
+
+class DampingZones(Component):
+    """The case's damping zones (passive absorbing beaches): before each step, the fluid
+    velocities are multiplied by exp(-rate dt), rate = damping_rate_1_s (the exact decay
+    of du/dt = -rate u over the step, so any strength is stable)."""
+
+    name = "damping_zones"
+
+    def __init__(self, zones):
+        self.zones = zones
+
+    def before_step(self, s: Particles, t_s: float, dt_s: float) -> None:
+        fluid = np.flatnonzero(s.kind == FLUID)
+        x = s.pos_m[fluid, 0]
+        rate = np.zeros(len(fluid))
+        for z in self.zones:
+            rate += damping_rate_1_s(x, z.x_start_m, z.x_end_m, z.strength_1_s)
+        damped = rate > 0
+        s.vel_m_s[fluid[damped]] *= np.exp(-rate[damped] * dt_s)[:, None]
+
+
 def place_boundaries(geometry, case: Case, g_m_s2: float):
     """Add the paddle and inflow particles to geometry.particles, removing the fluid they
     displace (behind the paddle face or inflow section, or closer than 0.75 d).

@@ -280,7 +280,7 @@ def _setup(case_json: dict) -> dict:
 
 # --set on resume may change the model and the outputs, not the particles or the geometry
 GEOMETRY_SECTIONS = ("particles", "domain", "fluid_regions", "solids", "bodies", "inflow",
-                     "wavemaker", "sinks", "gauges")
+                     "wavemaker", "sinks", "damping_zones", "gauges")
 
 
 def _resume(args):

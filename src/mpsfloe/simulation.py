@@ -25,7 +25,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from mpsfloe.bodies import RigidBodies, place_bodies
-from mpsfloe.boundaries import Sinks, place_boundaries
+from mpsfloe.boundaries import DampingZones, Sinks, place_boundaries
 from mpsfloe.checkpoint import Checkpointer
 from mpsfloe.config import Case
 from mpsfloe.errors import RunError, RunInterrupted
@@ -84,8 +84,9 @@ class Simulation:
                                   self.model.gravity_m_s2, case.particles.spacing_m)
         self.gauges = Gauges(case.gauges, case.particles.spacing_m, self.model.re_nd_m, self.model.n0_nd)
         self.sinks = Sinks(case) if case.sinks else None
+        damping = DampingZones(case.damping_zones) if case.damping_zones else None
         # every boundary and instrument, in the order their hooks run
-        self.components = [c for c in (self.paddle, self.inflow, self.sinks) if c is not None]
+        self.components = [c for c in (self.paddle, self.inflow, self.sinks, damping) if c is not None]
         if self.gauges.count:
             self.components.append(self.gauges)
         if self.bodies.count:

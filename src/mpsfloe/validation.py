@@ -530,6 +530,33 @@ def crest_heights(run_dir: Path) -> dict[str, dict]:
     return out
 
 
+def run_short_crest(run_dir: Path, theory: str, height_m: float = 0.03, period_s: float = 0.6,
+                    spacing_m: float = 0.01) -> dict:
+    """A single short crest (kh = 2.25 in the solitary_wave tank's 0.2 m, H/L = 0.05) from
+    the piston with wavemaker.theory = theory, to 2.2 s: at each gauge the largest eta
+    of the run and what linear theory gives there from the paddle's own recorded motion
+    (waves.linear_elevation_at), and the crest linear theory gives at the paddle."""
+    from mpsfloe import waves
+    run_case("solitary_wave", run_dir, ['wavemaker.wave="cnoidal"', f"wavemaker.height_m={height_m}",
+                                        f"wavemaker.period_s={period_s}", f'wavemaker.theory="{theory}"',
+                                        "time.end_time_s=2.2", "output.vtu=false", f"particles.spacing_m={spacing_m}",
+                                        "output.gauge_interval_s=0.005"])
+    case, _ = load_case("solitary_wave")
+    depth, x_paddle = case.wavemaker.depth_m, case.wavemaker.x_m
+    paddle, gauges = read_csv(run_dir / "paddle.csv"), read_csv(run_dir / "gauges.csv")
+    dt = float(paddle["time_s"][1] - paddle["time_s"][0])
+    u = np.gradient(paddle["displacement_m"], dt)
+    out = {"theory": theory, "height_m": height_m, "period_s": period_s, "spacing_m": spacing_m,
+           "kh": float(waves.linear_kh(2 * math.pi / period_s, depth)[0]),
+           "linear_at_paddle_m": float(waves.linear_elevation_at(0.0, u, dt, depth).max()), "gauges": {}}
+    for name in ("G1", "G2"):
+        sel = gauges["gauge"] == name
+        x = float(gauges["x_m"][sel][0]) - x_paddle
+        out["gauges"][name] = {"distance_m": x, "crest_m": float(np.nanmax(gauges["eta_m"][sel])),
+                               "linear_m": float(waves.linear_elevation_at(x, u, dt, depth).max())}
+    return out
+
+
 def plot_gauges(run_dir: Path, height_m: float, path: Path, title: str) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -651,5 +678,7 @@ def validate_all(out_dir: Path, only=None) -> dict:
                 waves_out[key] = {"height_m": H, "crests": crest_heights(run_dir),
                                   "stroke_m": float(paddle["displacement_m"][-1])}
             summary["waves"] = waves_out
+            summary["paddle_theory"] = {th: run_short_crest(Path(tmp) / f"crest_{th}", th)
+                                        for th in ("long_wave", "linear")}
     results_path.write_text(json.dumps(summary, indent=2) + "\n")
     return summary

@@ -175,7 +175,7 @@ def biesel_piston_ratio(k_1_m: float, depth_m: float) -> float:
 def linear_kh(omega_rad_s, depth_m: float, g_m_s2: float = 9.81) -> np.ndarray:
     """kh from omega^2 h / g = kh tanh(kh) for an array of omega >= 0 (0 at omega = 0):
     Newton from the larger of the shallow and deep limits."""
-    x = np.asarray(omega_rad_s, dtype=float) ** 2 * depth_m / g_m_s2
+    x = np.atleast_1d(np.asarray(omega_rad_s, dtype=float)) ** 2 * depth_m / g_m_s2
     kh = np.maximum(x, np.sqrt(x))
     pos = kh > 0
     for _ in range(60):
@@ -196,41 +196,38 @@ def piston_velocity_gain(omega_rad_s, depth_m: float, g_m_s2: float = 9.81) -> n
     return gain
 
 
-def linear_paddle_velocity(eta_m: np.ndarray, dt_s: float, depth_m: float, g_m_s2: float = 9.81,
-                           pad: int = 4) -> np.ndarray:
-    """The paddle velocity of eq. (L1) for elevation samples eta_m every dt_s (the target
-    at the paddle, zero before and after): each rfft component times G, the record padded
-    with zeros to `pad` times its length (at least) so the periodic transform does not wrap."""
-    n = len(eta_m)
+def _filtered(record: np.ndarray, dt_s: float, transfer, pad: int = 4) -> np.ndarray:
+    """A record (samples every dt_s, zero before and after) with each rfft component
+    multiplied by transfer(omega); padded with zeros to `pad` times its length (at
+    least) so the periodic transform does not wrap."""
+    n = len(record)
     size = 1 << int(math.ceil(math.log2(pad * n)))
-    spectrum = np.fft.rfft(np.asarray(eta_m, dtype=float), size)
+    spectrum = np.fft.rfft(np.asarray(record, dtype=float), size)
     omega = 2.0 * math.pi * np.fft.rfftfreq(size, dt_s)
-    return np.fft.irfft(spectrum * piston_velocity_gain(omega, depth_m, g_m_s2), size)[:n]
+    return np.fft.irfft(spectrum * transfer(omega), size)[:n]
 
 
-def linear_paddle_elevation(velocity_m_s: np.ndarray, dt_s: float, depth_m: float, g_m_s2: float = 9.81,
-                            pad: int = 4) -> np.ndarray:
+def linear_paddle_velocity(eta_m: np.ndarray, dt_s: float, depth_m: float, g_m_s2: float = 9.81) -> np.ndarray:
+    """The paddle velocity of eq. (L1) for the target elevation at the paddle, eta_m
+    sampled every dt_s."""
+    return _filtered(eta_m, dt_s, lambda w: piston_velocity_gain(w, depth_m, g_m_s2))
+
+
+def linear_paddle_elevation(velocity_m_s: np.ndarray, dt_s: float, depth_m: float,
+                            g_m_s2: float = 9.81) -> np.ndarray:
     """The inverse of linear_paddle_velocity: the progressive elevation at the paddle that
     linear theory gives for a paddle velocity record (for checks)."""
-    n = len(velocity_m_s)
-    size = 1 << int(math.ceil(math.log2(pad * n)))
-    spectrum = np.fft.rfft(np.asarray(velocity_m_s, dtype=float), size)
-    omega = 2.0 * math.pi * np.fft.rfftfreq(size, dt_s)
-    return np.fft.irfft(spectrum / piston_velocity_gain(omega, depth_m, g_m_s2), size)[:n]
+    return linear_elevation_at(0.0, velocity_m_s, dt_s, depth_m, g_m_s2)
 
 
 def linear_elevation_at(distance_m: float, velocity_m_s: np.ndarray, dt_s: float, depth_m: float,
-                        g_m_s2: float = 9.81, pad: int = 4) -> np.ndarray:
+                        g_m_s2: float = 9.81) -> np.ndarray:
     """The progressive elevation, by linear theory, at distance_m in front of a piston
     whose velocity record is velocity_m_s (every dt_s, from rest): each component
     eta(omega) = U(omega) / G(omega) at the paddle, carried by exp(-i k x) (the evanescent
     modes, confined to about a depth from the paddle, left out)."""
-    n = len(velocity_m_s)
-    size = 1 << int(math.ceil(math.log2(pad * n)))
-    spectrum = np.fft.rfft(np.asarray(velocity_m_s, dtype=float), size)
-    omega = 2.0 * math.pi * np.fft.rfftfreq(size, dt_s)
-    phase = np.exp(-1j * linear_kh(omega, depth_m, g_m_s2) / depth_m * distance_m)
-    return np.fft.irfft(spectrum / piston_velocity_gain(omega, depth_m, g_m_s2) * phase, size)[:n]
+    return _filtered(velocity_m_s, dt_s, lambda w: np.exp(-1j * linear_kh(w, depth_m, g_m_s2) / depth_m * distance_m)
+                     / piston_velocity_gain(w, depth_m, g_m_s2))
 
 
 def linear_paddle(eta_at, duration_s: float, period_s: float, depth_m: float, g_m_s2: float = 9.81,
@@ -245,6 +242,26 @@ def linear_paddle(eta_at, duration_s: float, period_s: float, depth_m: float, g_
     u = linear_paddle_velocity(eta, dt, depth_m, g_m_s2)
     xi = np.concatenate([[0.0], np.cumsum(0.5 * (u[1:] + u[:-1]) * dt)])
     return t, xi
+
+
+def incident_reflected(t_s: np.ndarray, eta1_m: np.ndarray, eta2_m: np.ndarray, period_s: float,
+                       separation_m: float, depth_m: float, g_m_s2: float = 9.81) -> tuple[float, float]:
+    """Amplitudes (incident, reflected) of a regular wave from two gauges separation_m
+    apart along its direction (the second further from the paddle), by the two-gauge
+    method of Goda & Suzuki (1976): with Z_j the complex amplitude of gauge j at omega
+    over the whole periods of the record, eta = Re[(I e^(-ikx) + R e^(ikx)) e^(i omega t)]
+    gives I = (Z1 e^(ik dl) - Z2) / (2 i sin(k dl)) and R = Z1 - I (x from gauge 1). Needs
+    k dl away from multiples of pi."""
+    t = np.asarray(t_s, dtype=float)
+    omega = 2.0 * math.pi / period_s
+    whole = t <= t[0] + math.floor((t[-1] - t[0]) / period_s + 1e-9) * period_s
+    t, e1, e2 = t[whole], np.asarray(eta1_m, float)[whole], np.asarray(eta2_m, float)[whole]
+    phase = np.exp(-1j * omega * t)
+    z1 = 2.0 * np.trapezoid(e1 * phase, t) / (t[-1] - t[0])
+    z2 = 2.0 * np.trapezoid(e2 * phase, t) / (t[-1] - t[0])
+    kdl = linear_wavenumber(period_s, depth_m, g_m_s2) * separation_m
+    incident = (z1 * np.exp(1j * kdl) - z2) / (2j * math.sin(kdl))
+    return float(abs(incident)), float(abs(z1 - incident))
 
 
 def breaking_warning(height_m: float, depth_m: float, wavelength_m: float | None) -> str | None:

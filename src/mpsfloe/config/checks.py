@@ -66,6 +66,9 @@ def placement_problem(case: Case) -> str | None:
     for k, r in enumerate(case.sinks):
         if _outside(r.bbox(), d):
             return f"sinks.{k} ({r.name or r.type}) lies outside the domain"
+    for k, z in enumerate(case.damping_zones):
+        if not (d.x_min_m <= min(z.x_start_m, z.x_end_m) and max(z.x_start_m, z.x_end_m) <= d.x_max_m):
+            return f"damping_zones.{k} ({z.name or 'zone'}) lies outside the domain"
     for k, g in enumerate(case.gauges):
         if not d.x_min_m <= g.x_m <= d.x_max_m or (g.y_m is not None and not d.y_min_m <= g.y_m <= d.y_max_m):
             return f"gauges.{k} ({g.name or 'gauge'}) lies outside the domain"

@@ -342,6 +342,23 @@ class InflowCfg(Strict):
         return self
 
 
+class DampingZoneCfg(Strict):
+    """A passive absorbing beach (a damping zone): over x between x_start_m (no damping)
+    and x_end_m (full damping; on either side of x_start_m), fluid velocities decay as
+    du/dt = -strength_1_s s^2 u, with s the fraction of the way from x_start_m to x_end_m
+    (beyond x_end_m, s = 1). Waves entering it are absorbed instead of reflected."""
+    name: StrictStr = ""
+    x_start_m: Finite
+    x_end_m: Finite
+    strength_1_s: Annotated[float, Field(strict=True, gt=0, le=1000, allow_inf_nan=False)] = 10.0
+
+    @model_validator(mode="after")
+    def _length(self):
+        if self.x_start_m == self.x_end_m:
+            raise ValueError("x_end_m must differ from x_start_m")
+        return self
+
+
 class GaugeCfg(Strict):
     """A gauge at x_m: free-surface elevation and discharge there; with y_m, also the
     pressure at (x_m, y_m)."""
@@ -381,6 +398,7 @@ class Case(Strict):
     wavemaker: WavemakerCfg | None = None
     inflow: InflowCfg | None = None
     sinks: list[Region] = []
+    damping_zones: list[DampingZoneCfg] = []
     gauges: list[GaugeCfg] = []
     checkpoint: CheckpointCfg = CheckpointCfg()
     watchdog: WatchdogCfg = WatchdogCfg()
