@@ -188,7 +188,7 @@ def test_dam_break_impact_pressure_rises_plateaus_and_decays(impact):
 
 def test_linear_paddle_theory_delivers_a_short_crest(tmp_path):
     """wavemaker.theory = "linear" (waves.py eq. L1): one crest of H = 3 cm, T = 0.6 s
-    (kh = 2.25, far from a long wave) in the flat solitary_wave tank, d = 1 cm. Linear
+    (kh = 2.28, far from a long wave) in the flat solitary_wave tank, d = 1 cm. Linear
     theory fed with the paddle's recorded motion gives H at the paddle, and the MPS crest
     0.5 m out is at least 75 % of H (measured 85 %; with Goring's law 47 %) and within 25 %
     of what linear theory gives there (measured +12 %)."""
