@@ -22,7 +22,7 @@ run: $(STAMP)
 	$(VENV)/bin/mpsfloe run $(CASE) --out $(OUT) $(if $(FRESH),--overwrite,--continue)
 
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --durations=15
 
 # the unit tests only: no simulation of a whole case (the tests marked slow)
 test-fast: $(STAMP)
