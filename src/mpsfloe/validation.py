@@ -557,41 +557,6 @@ def run_short_crest(run_dir: Path, theory: str, height_m: float = 0.03, period_s
     return out
 
 
-def run_flume(run_dir: Path, beach: bool, height_m: float = 0.02, period_s: float = 0.8,
-              spacing_m: float = 0.01, end_time_s: float = 12.0) -> dict:
-    """Regular waves (T = 0.8 s in the solitary_wave tank's 0.2 m: kh = 1.33, H/L = 0.021)
-    in the tank lengthened to 4.5 m, with or without a damping zone over its last 1.2 m
-    (from x = 3.3 m, about 1.3 wavelengths): the incident height and the reflection
-    coefficient from gauges A and B a quarter wavelength apart (waves.incident_reflected)
-    over the last five periods and the five before, and the wave height (crest to trough)
-    at A, B and C over the last five."""
-    from mpsfloe import waves
-    case, _ = load_case("solitary_wave")
-    depth = case.wavemaker.depth_m
-    length = 2.0 * math.pi / waves.linear_wavenumber(period_s, depth)
-    x = {"A": 2.0, "B": 2.0 + length / 4, "C": 2.8}
-    over = ["domain.x_max_m=4.5", "fluid_regions.0.x_max_m=4.5", "solids.0.x_max_m=4.5", 'wavemaker.wave="regular"',
-            f"wavemaker.height_m={height_m}", f"wavemaker.period_s={period_s}", f"time.end_time_s={end_time_s}",
-            "output.vtu=false", f"particles.spacing_m={spacing_m}", "output.gauge_interval_s=0.01",
-            "gauges=[" + ", ".join(f"{{name = '{k}', x_m = {v:.4f}}}" for k, v in x.items()) + "]"]
-    if beach:
-        over.append("damping_zones=[{x_start_m = 3.3, x_end_m = 4.5}]")
-    run_case("solitary_wave", run_dir, over)
-    g = read_csv(run_dir / "gauges.csv")
-    series = {k: (g["time_s"][g["gauge"] == k], g["eta_m"][g["gauge"] == k]) for k in x}
-    out = {"beach": beach, "height_m": height_m, "period_s": period_s, "spacing_m": spacing_m,
-           "kh": float(waves.linear_kh(2 * math.pi / period_s, depth)[0]), "wavelength_m": length, "windows": {}}
-    for a, b in ((end_time_s - 10 * period_s, end_time_s - 5 * period_s), (end_time_s - 5 * period_s, end_time_s)):
-        t = series["A"][0]
-        sel = (t >= a - 1e-9) & (t <= b + 1e-9)
-        inc, ref = waves.incident_reflected(t[sel], series["A"][1][sel], series["B"][1][sel], period_s,
-                                            x["B"] - x["A"], depth)
-        out["windows"][f"{a:g}-{b:g} s"] = {
-            "incident_height_m": 2 * inc, "reflection": ref / inc,
-            "height_m": {k: float(np.nanmax(e[sel]) - np.nanmin(e[sel])) for k, (_, e) in series.items()}}
-    return out
-
-
 def plot_gauges(run_dir: Path, height_m: float, path: Path, title: str) -> None:
     import matplotlib
     matplotlib.use("Agg")
