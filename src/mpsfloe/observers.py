@@ -15,6 +15,7 @@ checkpoints (its schedule, and where its files stand).
 """
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,8 +49,9 @@ class Schedule:
         self.next_s, self.count = record
 
 
-class Observer:
-    """An output written on a schedule. `at_end`: it also fires at the end time."""
+class Observer(ABC):
+    """An output written on a schedule (a subclass says what in `write`). `at_end`: it
+    also fires at the end time."""
 
     name = "observer"
     at_end = False
@@ -78,8 +80,9 @@ class Observer:
         self.write(sim)
         self.schedule.advance()
 
+    @abstractmethod
     def write(self, sim) -> None:
-        raise NotImplementedError
+        """Write this output of sim at sim.time_s."""
 
     def state(self) -> tuple[dict, dict]:
         return {}, {"schedule": self.schedule.state()}

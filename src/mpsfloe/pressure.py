@@ -314,7 +314,7 @@ class PressureSolver:
             raise ValueError(f"unknown solver method {method!r}")
         self.method = method
         self.initial_guess = initial_guess
-        self.history: list[np.ndarray] = []   # the last two solutions since the last invalidate()
+        self.history: list[np.ndarray] = []   # "extrapolated": the last two solutions since invalidate()
         self.rtol = rtol
         self.max_iterations = max_iterations
         self.rebuild_factor = rebuild_factor
@@ -358,7 +358,8 @@ class PressureSolver:
                 self.fresh_iterations = it
             elif it > self.rebuild_factor * max(self.fresh_iterations, 5):
                 self.invalidate()
-        self.history = [*self.history[-1:], x]
+        if self.initial_guess == "extrapolated":
+            self.history = [*self.history[-1:], x]
         if not ok:
             raise PressureSolveError(
                 f"pressure solve ({self.method}) did not converge in {self.max_iterations} "

@@ -152,26 +152,6 @@ def single_cnoidal_elevation(t_s, wave: Cnoidal):
 
 # ----------------------------------------------------------------- linear waves
 
-def linear_wavenumber(period_s: float, depth_m: float, g_m_s2: float = 9.81) -> float:
-    """k from omega^2 = g k tanh(k h) (Newton iteration from the deep-water guess)."""
-    omega = 2.0 * math.pi / period_s
-    k = max(omega ** 2 / g_m_s2, omega / math.sqrt(g_m_s2 * depth_m))
-    for _ in range(100):
-        f = g_m_s2 * k * math.tanh(k * depth_m) - omega ** 2
-        df = g_m_s2 * (math.tanh(k * depth_m) + k * depth_m / math.cosh(k * depth_m) ** 2)
-        step = f / df
-        k -= step
-        if abs(step) < 1e-14 * k:
-            break
-    return k
-
-
-def biesel_piston_ratio(k_1_m: float, depth_m: float) -> float:
-    """H / S of a piston (Biesel 1951): 2 (cosh 2kh - 1) / (sinh 2kh + 2kh)."""
-    kh2 = 2.0 * k_1_m * depth_m
-    return 2.0 * (math.cosh(kh2) - 1.0) / (math.sinh(kh2) + kh2)
-
-
 def linear_kh(omega_rad_s, depth_m: float, g_m_s2: float = 9.81) -> np.ndarray:
     """kh from omega^2 h / g = kh tanh(kh) for an array of omega >= 0 (0 at omega = 0):
     Newton from the larger of the shallow and deep limits."""
@@ -184,15 +164,25 @@ def linear_kh(omega_rad_s, depth_m: float, g_m_s2: float = 9.81) -> np.ndarray:
     return kh
 
 
+def linear_wavenumber(period_s: float, depth_m: float, g_m_s2: float = 9.81) -> float:
+    """k from omega^2 = g k tanh(k h)."""
+    return float(linear_kh(2.0 * math.pi / period_s, depth_m, g_m_s2)[0]) / depth_m
+
+
+def biesel_piston_ratio(k_1_m, depth_m: float):
+    """H / S of a piston (Biesel 1951): 2 (cosh 2kh - 1) / (sinh 2kh + 2kh), for a k or an
+    array of them (2kh capped at 700, where the ratio is 2 to round-off, against overflow)."""
+    kh2 = np.minimum(2.0 * np.asarray(k_1_m, dtype=float) * depth_m, 700.0)
+    return 2.0 * (np.cosh(kh2) - 1.0) / (np.sinh(kh2) + kh2)
+
+
 def piston_velocity_gain(omega_rad_s, depth_m: float, g_m_s2: float = 9.81) -> np.ndarray:
     """G(omega) = omega / F(k h) of eq. (L1): the paddle velocity per unit of the
     progressive wave's elevation at the paddle; sqrt(g / h) at omega = 0."""
     omega = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
     gain = np.full(omega.shape, math.sqrt(g_m_s2 / depth_m))
     w = omega[omega > 0]
-    kh2 = np.minimum(2.0 * linear_kh(w, depth_m, g_m_s2), 700.0)   # F -> 2 in deep water; no overflow
-    ratio = 2.0 * (np.cosh(kh2) - 1.0) / (np.sinh(kh2) + kh2)
-    gain[omega > 0] = w / ratio
+    gain[omega > 0] = w / biesel_piston_ratio(linear_kh(w, depth_m, g_m_s2) / depth_m, depth_m)
     return gain
 
 
