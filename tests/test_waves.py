@@ -91,6 +91,68 @@ def test_linear_dispersion_and_biesel_limits():
         assert motion.velocity(x) == pytest.approx(fd, rel=1e-6)
 
 
+def _goring_second_harmonic_stroke(height_m, period_s, depth_m):
+    """The sin(2 omega t) displacement amplitude of a paddle driven by Goring's law (G1),
+    u = c eta / (h + eta) with c = omega / k, under the second-order Stokes wave
+    eta = H/2 cos(omega t) + eta_2 cos(2 omega t) at its face (eq. S2): the 2 omega
+    cosine component of u over 2 omega, by quadrature over one period."""
+    k = waves.linear_wavenumber(period_s, depth_m)
+    omega = 2 * math.pi / period_s
+    b = waves.stokes_bound_second_m(height_m, k, depth_m)
+
+    def u(t):
+        eta = 0.5 * height_m * math.cos(omega * t) + b * math.cos(2 * omega * t)
+        return omega / k * eta / (depth_m + eta)
+    u2 = 2 / period_s * quad(lambda t: u(t) * math.cos(2 * omega * t), 0, period_s, limit=200)[0]
+    return u2 / (2 * omega)
+
+
+def test_madsen_second_order_paddle_tends_to_the_long_wave_law():
+    """eq. (M1) against an independent long-wave derivation: as kh -> 0 Madsen's second
+    harmonic of the paddle is that of Goring's law (G1) under the second-order Stokes wave
+    (S2), sign and phase included; the two part at O(kh^2) (dispersion, which Goring's law
+    leaves out). In deep water the correction is negligible beside the first order."""
+    h, H = 0.5, 0.005
+    gaps = []
+    for kh in (0.2, 0.1, 0.05):
+        omega = math.sqrt(9.81 * kh / h * math.tanh(kh))
+        k = kh / h
+        madsen = waves.madsen_second_stroke_m(H, k, h)
+        goring = _goring_second_harmonic_stroke(H, 2 * math.pi / omega, h)
+        assert madsen > 0 and goring > 0
+        gaps.append(abs(madsen / goring - 1))
+    assert gaps[-1] < 0.01 and gaps[0] / gaps[-1] > 10          # second order in kh
+    assert abs(waves.madsen_second_stroke_m(0.05, 40.0, 1.0)) < 0.01 * 0.05 / 4   # deep: under 1 % of S/2
+
+
+def test_second_order_regular_motion_and_its_face_elevation():
+    """order = 2: after the ramp the paddle's displacement has Biesel's first harmonic and
+    Madsen's second (Fourier components over whole periods), its velocity is its
+    derivative through the ramp, and the elevation an absorbing paddle expects at its face
+    carries the bound harmonic (S2). Madsen's range (Ursell number) gets a warning."""
+    h, T, H = 0.2, 1.0, 0.045
+    k = waves.linear_wavenumber(T, h)
+    omega = 2 * math.pi / T
+    motion = waves.regular_paddle(H, T, h, ramp_periods=2, order=2)
+    t = np.linspace(3 * T, 7 * T, 8001)
+    xi = np.array([motion.displacement(x) for x in t])
+    z1 = 2 * np.trapezoid(xi * np.sin(omega * t), t) / (4 * T)
+    z2 = 2 * np.trapezoid(xi * np.sin(2 * omega * t), t) / (4 * T)
+    assert z1 == pytest.approx(0.5 * H / waves.biesel_piston_ratio(k, h), rel=1e-6)
+    assert z2 == pytest.approx(waves.madsen_second_stroke_m(H, k, h), rel=1e-6)
+    for x in (0.3, 1.1, 5.0):
+        fd = (motion.displacement(x + 1e-6) - motion.displacement(x - 1e-6)) / 2e-6
+        assert motion.velocity(x) == pytest.approx(fd, rel=1e-6)
+    eta0 = motion.face_elevation(h)
+    bound = waves.stokes_bound_second_m(H, k, h)
+    np.testing.assert_allclose([eta0(x) for x in t[::100]],
+                               0.5 * H * np.cos(omega * t[::100]) + bound * np.cos(2 * omega * t[::100]), atol=1e-9)
+    assert motion.warning is None and "second order" in motion.description
+    assert waves.regular_paddle(H, T, h).second_m == 0.0
+    long_wave = waves.regular_paddle(0.03, 4.0, 0.2, order=2)          # H L^2 / h^3 = 64
+    assert "Ursell" in long_wave.warning
+
+
 def test_breaking_warnings():
     assert waves.breaking_warning(0.16, 0.2, None)            # H/h = 0.8
     assert waves.breaking_warning(0.06, 0.2, None) is None
@@ -244,3 +306,148 @@ def test_flume_harmonics_of_a_synthetic_record(tmp_path):
     for g in r["gauges"].values():
         assert g["second"] == pytest.approx(0.1, abs=1e-3)
         assert 0.6 * 0.88 - 1e-3 <= g["first"] <= 0.6 * 1.12 + 1e-3   # incident +- reflected
+
+
+# ----------------------------------------------------------------- the wave target
+
+def test_shoaling_coefficient_limits_and_its_textbook_minimum():
+    """eq. (T1) from deep water: K_s = sqrt(c_g0 / c_g) falls to its minimum 0.913 near
+    h / L0 = 0.15 before it rises (Dean & Dalrymple 1991, fig. 4.7); long waves follow
+    Green's law (T2); equal depths give 1."""
+    from mpsfloe import wave_target as wt
+    T = 2.0
+    L0 = 9.81 * T ** 2 / (2 * math.pi)
+    ratios = np.linspace(0.05, 0.4, 351)
+    ks = np.array([wt.shoaling_coefficient(L0, r * L0, T) for r in ratios])
+    assert ks.min() == pytest.approx(0.913, abs=0.002)
+    assert ratios[ks.argmin()] == pytest.approx(0.15, abs=0.02)
+    assert wt.shoaling_coefficient(0.2, 0.1, 200.0) == pytest.approx(2 ** 0.25, rel=1e-3)
+    assert wt.shoaling_coefficient(0.2, 0.1, None) == pytest.approx(2 ** 0.25)
+    assert wt.shoaling_coefficient(0.3, 0.3, 1.0) == pytest.approx(1.0)
+
+
+def test_height_at_a_gauge_and_the_still_depth_of_a_lattice():
+    """eq. (T3): the first harmonic's height of a regular record (a second harmonic and
+    a mean level beside it do not count) over its last whole periods; a single wave's
+    largest elevation; the still depth is a lattice column's particle count times d."""
+    from mpsfloe import wave_target as wt
+    T, H = 0.8, 0.04
+    t = np.arange(0.0, 6.0, 0.01)
+    ramp = np.clip(t / 2.0, 0, 1)
+    eta = ramp * (0.5 * H * np.cos(2 * math.pi * t / T + 0.3) + 0.005 * np.cos(4 * math.pi * t / T)) + 0.002
+    assert wt.height_at(t, eta, T) == pytest.approx(H, rel=2e-3)
+    assert wt.height_at(t, np.where(np.abs(t - 3) < 0.2, 0.03, np.nan), None) == pytest.approx(0.03)
+    d = 0.01
+    x, y = np.meshgrid(np.arange(0.005, 1.0, d), np.arange(0.005, 0.2, d))
+    pos = np.column_stack([x.ravel(), y.ravel()])
+    pos = pos[pos[:, 1] > 0.1 * pos[:, 0]]                     # a slope: y > 0.1 x
+    np.testing.assert_allclose(wt.still_depth_m(pos, [0.105, 0.505, 2.0], d), [0.19, 0.15, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize("override, words", [
+    ("wavemaker.target_x_m=0.1", "behind the paddle"),
+    ("wavemaker.target_x_m=3.5", "outside the tank"),
+])
+def test_bad_wave_targets(override, words):
+    from mpsfloe.config import CaseError, load_case
+    with pytest.raises(CaseError, match=words):
+        load_case("solitary_wave", [override])
+    with pytest.raises(CaseError, match="not \"still\""):
+        load_case("solitary_wave", ["wavemaker.target_x_m=2.0", 'wavemaker.wave="still"'])
+    with pytest.raises(CaseError, match="order = 2 is for"):
+        load_case("solitary_wave", ["wavemaker.order=2"])
+
+
+def test_a_wave_target_outside_the_tank_exits_2_with_one_line(tmp_path):
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, "-m", "mpsfloe", "run", "solitary_wave", "--out", str(tmp_path / "r"),
+                        "--set", "wavemaker.target_x_m=3.5"], capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "outside the tank" in r.stderr
+
+
+def test_a_wave_target_where_there_is_no_water(tmp_path):
+    from mpsfloe.config import load_case
+    from mpsfloe.wave_target import find_paddle_height
+    case, _ = load_case("solitary_wave", ["fluid_regions.0.x_max_m=2.0", "wavemaker.target_x_m=2.5"])
+    with pytest.raises(ValueError, match="no water"):
+        find_paddle_height(case, tmp_path)
+
+
+def test_next_paddle_height_of_the_calibration():
+    """Proportional after one run; the secant after two, exact for a response linear in
+    the paddle height with an offset (a loss that does not scale); proportional again
+    when the last two runs disagree in sign (noise)."""
+    from mpsfloe.wave_target import next_paddle_height
+    response = lambda p: 0.45 * p - 0.002          # noqa: E731
+    runs = [{"paddle_height_m": 0.045, "measured_m": response(0.045)}]
+    p = next_paddle_height(runs, 0.045)
+    assert p == pytest.approx(0.045 * 0.045 / response(0.045))
+    runs.append({"paddle_height_m": p, "measured_m": response(p)})
+    assert response(next_paddle_height(runs, 0.045)) == pytest.approx(0.045, rel=1e-12)
+    noisy = [{"paddle_height_m": 0.05, "measured_m": 0.052}, {"paddle_height_m": 0.048, "measured_m": 0.054}]
+    assert next_paddle_height(noisy, 0.05) == pytest.approx(0.048 * 0.05 / 0.054)
+
+
+class _StubRun:
+    """Stands in for a Simulation in the calibration: writes a target gauge record whose
+    crest is response(paddle height), a sech^2 crest at 1.5 s with particle-like noise
+    of 0.3 mm, and case.json / summary.json as a run does."""
+    response = staticmethod(lambda p: 0.8 * p - 4.0 * p ** 2)
+    runs = []
+
+    def __init__(self, case, out_dir):
+        self.case, self.out = case, out_dir
+
+    def run(self, progress=False):
+        import json
+        w = self.case.wavemaker
+        _StubRun.runs.append((w.paddle_height_m, self.case.bodies, self.case.time.end_time_s))
+        t = np.arange(0.0, self.case.time.end_time_s, 0.01)
+        rng = np.random.default_rng(len(_StubRun.runs))
+        eta = self.response(w.paddle_height_m) / np.cosh(3.0 * (t - 1.5)) ** 2 + 3e-4 * rng.standard_normal(t.size)
+        rows = "".join(f"{tt:.2f},target,{w.target_x_m},{e:.6f}\n" for tt, e in zip(t, eta))
+        (self.out / "gauges.csv").write_text("time_s,gauge,x_m,eta_m\n" + rows)
+        (self.out / "case.json").write_text(json.dumps(self.case.model_dump(mode="json")))
+        (self.out / "summary.json").write_text("{}")
+        return {}
+
+
+def test_the_calibration_loop_finds_the_paddle_height(tmp_path, monkeypatch):
+    """wave_target.find_paddle_height with the runs stubbed (the loop, not the MPS): a
+    target response that is nonlinear in the paddle height is met within the tolerance in
+    at most the allowed runs, with the bodies left out and the window long enough for
+    the crest; the record, case.json's paddle height and report_target after the main
+    run agree. A target beyond reach is capped at the breaking height, with a warning
+    that gives the height the cap reaches."""
+    import json
+    import mpsfloe.simulation
+    from mpsfloe.config import load_case
+    from mpsfloe.wave_target import find_paddle_height, report_target
+    monkeypatch.setattr(mpsfloe.simulation, "Simulation", _StubRun)
+    _StubRun.runs = []
+    case, _ = load_case("solitary_wave", ["wavemaker.target_x_m=2.0", "wavemaker.height_m=0.03",
+                                          "particles.spacing_m=0.02"])
+    found, record = find_paddle_height(case, tmp_path, say=lambda line: None)
+    assert record["within_tolerance"] and 2 <= len(record["runs"]) <= 3
+    assert abs(_StubRun.response(found.wavemaker.paddle_height_m) / 0.03 - 1) < 0.02
+    assert all(bodies == [] and end > 1.8 for _, bodies, end in _StubRun.runs)
+    assert json.loads((tmp_path / "wave_target.json").read_text())["paddle_height_m"] == found.wavemaker.paddle_height_m
+    _StubRun(found, tmp_path).run()                      # the main run
+    out = report_target(tmp_path)
+    assert out["ratio"] == pytest.approx(1.0, abs=0.03) and "wave_target" in json.loads((tmp_path / "summary.json").read_text())
+    again, none = find_paddle_height(found, tmp_path)    # a resumed run: found already
+    assert none is None and again is found
+    too_high, _ = load_case("solitary_wave", ["wavemaker.target_x_m=2.0", "wavemaker.height_m=0.06",
+                                              "particles.spacing_m=0.02"])
+    lines = []
+    monkeypatch.setattr(_StubRun, "response", staticmethod(lambda p: 0.2 * p))      # a lossy tank
+    capped, record = find_paddle_height(too_high, tmp_path / "x", say=lines.append)
+    assert capped.wavemaker.paddle_height_m == pytest.approx(record["breaking_height_at_paddle_m"])
+    assert "breaking limit" in record["warning"] and any(line.startswith("warning") for line in lines)
+    assert record["measured_m"] == pytest.approx(0.2 * record["breaking_height_at_paddle_m"], abs=1e-3)
+    assert f"{record['measured_m']:.4f} m there" in record["warning"]
+    shoaled, record = find_paddle_height(too_high.model_copy(update={"wavemaker": too_high.wavemaker.model_copy(
+        update={"target_method": "shoaling", "height_m": 0.2})}), tmp_path / "y", say=lines.append)
+    assert record["runs"] == [] and "breaks at the paddle" in record["warning"]

@@ -61,13 +61,16 @@ def read_timeseries(path: str) -> PaddleMotion:
 
 
 def paddle_motion(cfg: WavemakerCfg, g_m_s2: float):
-    """The paddle motion the case asks for (mpsfloe.waves)."""
+    """The paddle motion the case asks for (mpsfloe.waves): for height_m at the paddle, or
+    for paddle_height_m when the height is asked for at target_x_m (mpsfloe.wave_target)."""
+    height = cfg.paddle_height_m if cfg.paddle_height_m is not None else cfg.height_m
     if cfg.wave == "solitary":
-        return solitary_paddle(cfg.height_m, cfg.depth_m, g_m_s2, theory=cfg.theory)
+        return solitary_paddle(height, cfg.depth_m, g_m_s2, theory=cfg.theory)
     if cfg.wave == "cnoidal":
-        return cnoidal_paddle(cfg.height_m, cfg.period_s, cfg.depth_m, g_m_s2, theory=cfg.theory)
+        return cnoidal_paddle(height, cfg.period_s, cfg.depth_m, g_m_s2, theory=cfg.theory)
     if cfg.wave == "regular":
-        return regular_paddle(cfg.height_m, cfg.period_s, cfg.depth_m, cfg.ramp_periods, g_m_s2)
+        return regular_paddle(height, cfg.period_s, cfg.depth_m, cfg.ramp_periods, g_m_s2,
+                              order=cfg.order)
     if cfg.wave == "timeseries":
         return read_timeseries(cfg.file)
     return PaddleMotion(np.array([0.0, 1.0]), np.zeros(2), "still paddle")

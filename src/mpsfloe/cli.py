@@ -6,6 +6,7 @@ Exit status: 0 success, 2 bad input (case file or arguments), 3 the run failed,
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
@@ -191,6 +192,7 @@ def cmd_run(args) -> int:
     threads = _thread_share(args.threads)
     from mpsfloe.checkpoint import CheckpointError
     from mpsfloe.simulation import RunError, RunInterrupted, Simulation, prepare_run_dir
+    from mpsfloe.wave_target import find_paddle_height, report_target
     if (args.case is None) == (args.resume is None):
         raise CaseError("give either a case to run or --resume RUN_DIR")
     if args.continue_run and args.case is not None and not args.overwrite:
@@ -198,7 +200,7 @@ def cmd_run(args) -> int:
         out = args.out or Path("runs") / case.case.name
         stored = _resumable_run(out)
         if stored is not None:
-            if run_setup(stored) != run_setup(case.model_dump(mode="json")):
+            if run_setup(stored) != run_setup(_with_found_paddle_height(case.model_dump(mode="json"), stored)):
                 raise CaseError(f"'{out}' holds a run of {stored['case']['name']} with other settings; "
                                 "give --overwrite ('make run FRESH=1') to replace it, or another --out")
             print(f"{out} holds a run of {case.case.name}: resuming it (start afresh with "
@@ -217,6 +219,16 @@ def cmd_run(args) -> int:
         except RunError as exc:
             print(f"mpsfloe: error: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
+        try:
+            case, _ = _build(case, lambda c: find_paddle_height(c, out, say=lambda line: print(line, flush=True),
+                                                                progress=not args.quiet))
+        except RunInterrupted as exc:
+            print(f"mpsfloe: the calibration of the wave target was stopped ({signal.Signals(exc.signum).name}); "
+                  "run the same command again to start it afresh", file=sys.stderr)
+            return 128 + exc.signum
+        except RunError as exc:
+            print(f"mpsfloe: a calibration run of the wave target failed: {exc}", file=sys.stderr)
+            return EXIT_RUN_FAILED
         sim = _build(case, lambda c: Simulation(c, out))
         counts = sim.particles.counts_by_kind()
         print(f"{case.case.name}: {sim.particles.count} particles "
@@ -239,9 +251,23 @@ def cmd_run(args) -> int:
     print(f"done: {summary['steps']} steps in {summary['wall_time_s']:.1f} s "
           f"({summary['ms_per_step']:.1f} ms/step, {summary['particle_steps_per_s']:.3g} particle-steps/s); "
           f"outputs in {out}", flush=True)
+    target = report_target(out)
+    if target is not None:
+        print(f"wave target: {target['measured_m']:.4f} m measured at x = {target['target_x_m']:g} m, "
+              f"{100 * target['ratio']:.0f} % of the {target['asked_m']:g} m asked (paddle height "
+              f"{target['paddle_height_m']:.4f} m, {target['method']})", flush=True)
     if not args.no_report:
         return _report(out, animation=True)
     return 0
+
+
+def _with_found_paddle_height(fresh: dict, stored: dict) -> dict:
+    """A fresh case (as JSON) with the paddle height a stored run found for the same
+    wave target (mpsfloe.wave_target), so that the two compare as the same run."""
+    w, old = fresh.get("wavemaker"), stored.get("wavemaker")
+    if w and old and w.get("target_x_m") is not None and w.get("paddle_height_m") is None:
+        w["paddle_height_m"] = old.get("paddle_height_m")
+    return fresh
 
 
 def _report(run_dir: Path, animation: bool) -> int:

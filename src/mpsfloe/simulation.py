@@ -44,6 +44,7 @@ from mpsfloe.state import KIND_NAMES, Particles
 from mpsfloe.step import PhaseTimer, advance, moving_mask
 from mpsfloe.threads import ThreadShare
 from mpsfloe.watchdog import Watchdog, expected_speed_m_s
+from mpsfloe.wave_target import target_gauge
 
 __all__ = ["RunError", "RunInterrupted", "Simulation", "prepare_run_dir"]
 
@@ -69,6 +70,9 @@ class Simulation:
     name = "run"   # its own part of a checkpoint: the clock and the counters
 
     def __init__(self, case: Case, out_dir: Path | None = None, end_time_s: float | None = None):
+        if case.wavemaker is not None and case.wavemaker.target_x_m is not None and case.wavemaker.paddle_height_m is None:
+            raise ValueError("wavemaker.target_x_m: the paddle height for the target is not found yet "
+                             "(wave_target.find_paddle_height; 'mpsfloe run' does it)")
         self.case = case
         self.model = Model.from_case(case)
         self.scheme = Scheme.from_case(case, self.model)
@@ -83,7 +87,8 @@ class Simulation:
         self.particles: Particles = self.geometry.particles
         self.bodies = RigidBodies(shapes, case.body_model.rigid_update == "seed",
                                   self.model.gravity_m_s2, case.particles.spacing_m)
-        self.gauges = Gauges(case.gauges, case.particles.spacing_m, self.model.re_nd_m, self.model.n0_nd)
+        self.gauges = Gauges([*case.gauges, *target_gauge(case)], case.particles.spacing_m,
+                             self.model.re_nd_m, self.model.n0_nd)
         self.sinks = Sinks(case) if case.sinks else None
         damping = DampingZones(case.damping_zones) if case.damping_zones else None
         # every boundary and instrument, in the order their hooks run

@@ -450,9 +450,14 @@ def plot_impact(results: dict[str, ImpactResult], path: Path) -> None:
 def run_case(name: str, out_dir: Path, overrides=()) -> dict:
     """Run a built-in case into out_dir (replacing what is there); returns the summary."""
     from mpsfloe.simulation import prepare_run_dir
+    from mpsfloe.wave_target import find_paddle_height, report_target
     case, _ = load_case(name, list(overrides))
     out = prepare_run_dir(Path(out_dir), overwrite=True)
-    return Simulation(case, out).run()
+    case, _ = find_paddle_height(case, out, say=lambda line: None)
+    summary = Simulation(case, out).run()
+    if report_target(out) is not None:
+        summary = json.loads((out / "summary.json").read_text())
+    return summary
 
 
 @dataclass

@@ -29,6 +29,14 @@ so its total stroke is the integral of c eta / (h + eta) over the wave.
       U(omega) = G(omega) eta(omega),  G = omega / F(k h),  G(0) = sqrt(g / h)          (L1)
   for every Fourier component of eta, each with its own k from the dispersion relation;
   G tends to sqrt(g / h) = c / h as kh -> 0, the linearised Goring law (G1).
+* second-order regular waves (wavemaker.order = 2; Madsen 1971): the first-order piston
+  xi_1 = (S/2) sin(omega t) also sends out a *free* second harmonic, which travels at its
+  own speed and beats with the wave's bound one along the tank. Adding
+      xi_2 = H^2 / (32 h) (3 cosh kh / sinh^3 kh - 2 / F(kh)) sin(2 omega t)             (M1)
+  cancels it, leaving the second-order Stokes wave, whose bound harmonic is
+      eta_2 = k H^2 / 16 cosh kh (2 + cosh 2kh) / sinh^3 kh cos(2 (omega t - k x))      (S2)
+  (valid while the Ursell number H L^2 / h^3 stays below 8 pi^2 / 3). As kh -> 0, (M1)
+  tends to the second harmonic of Goring's law (G1) applied to that wave.
 * active absorption at the paddle (wavemaker.absorption; Schaffer & Klopman 2000, whose
   long-wave form is DualSPHysics' AWAS, Altomare et al. 2017): a wave travelling towards
   the paddle, seen at its face as eta_R = eta_measured - eta_0 (eta_0 the progressive
@@ -51,6 +59,7 @@ from scipy.special import ellipe, ellipj, ellipk
 
 BREAKING_H_OVER_h = 0.78   # McCowan's limit for a solitary wave in shallow water
 MICHE_STEEPNESS = 0.142    # Miche's limit H/L = 0.142 tanh(k h)
+MADSEN_URSELL_LIMIT = 8.0 * math.pi ** 2 / 3.0   # H L^2 / h^3 below which (M1) holds (Madsen 1971)
 
 
 # ----------------------------------------------------------------- solitary wave
@@ -206,6 +215,20 @@ def absorption_velocity_m_s(eta_measured_m: float, eta_target_m: float, gain_1_s
     return -gain_1_s * (eta_measured_m - eta_target_m)
 
 
+def madsen_second_stroke_m(height_m: float, k_1_m: float, depth_m: float) -> float:
+    """Eq. (M1): the amplitude of the paddle's second-harmonic displacement, the
+    coefficient of sin(2 omega t) beside xi_1 = (S/2) sin(omega t)."""
+    kh = k_1_m * depth_m
+    return height_m ** 2 / (32.0 * depth_m) * (3.0 * math.cosh(kh) / math.sinh(kh) ** 3
+                                               - 2.0 / float(biesel_piston_ratio(k_1_m, depth_m)))
+
+
+def stokes_bound_second_m(height_m: float, k_1_m: float, depth_m: float) -> float:
+    """Eq. (S2): the amplitude of the second-order Stokes wave's bound second harmonic."""
+    kh = k_1_m * depth_m
+    return k_1_m * height_m ** 2 / 16.0 * math.cosh(kh) * (2.0 + math.cosh(2.0 * kh)) / math.sinh(kh) ** 3
+
+
 def _filtered(record: np.ndarray, dt_s: float, transfer, pad: int = 4) -> np.ndarray:
     """A record (samples every dt_s, zero before and after) with each rfft component
     multiplied by transfer(omega); padded with zeros to `pad` times its length (at
@@ -288,6 +311,16 @@ def breaking_warning(height_m: float, depth_m: float, wavelength_m: float | None
             return (f"the requested wave (H/L = {height_m / wavelength_m:.3f}) is steeper than "
                     f"Miche's limit {limit:.3f} and will break at the paddle")
     return None
+
+
+def madsen_warning(height_m: float, wavelength_m: float, depth_m: float) -> str | None:
+    """A message when the second-order correction (M1) is used beyond its range, else None."""
+    ursell = height_m * wavelength_m ** 2 / depth_m ** 3
+    if ursell < MADSEN_URSELL_LIMIT:
+        return None
+    return (f"order = 2: the Ursell number H L^2/h^3 = {ursell:.1f} is above Madsen's limit "
+            f"{MADSEN_URSELL_LIMIT:.1f}; the second-order correction does not hold for this wave "
+            f"(a cnoidal wave is the better model)")
 
 
 # ----------------------------------------------------------------- paddle motions
@@ -417,13 +450,17 @@ def cnoidal_paddle(height_m: float, period_s: float, depth_m: float,
 
 @dataclass
 class RegularMotion:
-    """Regular linear waves: xi = (S/2) r(t) sin(omega t), r a half-cosine ramp from 0 to
-    1 over `ramp_s` (analytic, so it does not depend on the run's length)."""
+    """Regular waves: xi = (S/2) r(t) sin(omega t) + X2 r(t)^2 sin(2 omega t), r a
+    half-cosine ramp from 0 to 1 over `ramp_s` (analytic, so it does not depend on the
+    run's length); X2 of eq. (M1) for order 2, else 0. bound_m: the amplitude of the bound
+    second harmonic the paddle's wave carries (eq. S2; 0 for order 1)."""
     stroke_m: float
     omega_rad_s: float
     ramp_s: float
     description: str
     warning: str | None = None
+    second_m: float = 0.0
+    bound_m: float = 0.0
 
     def _ramp(self, t):
         if self.ramp_s <= 0 or t >= self.ramp_s:
@@ -432,35 +469,55 @@ class RegularMotion:
         return 0.5 * (1.0 - math.cos(a * t)), 0.5 * a * math.sin(a * t)
 
     def displacement(self, t_s: float) -> float:
-        r, _ = self._ramp(max(t_s, 0.0))
-        return 0.5 * self.stroke_m * r * math.sin(self.omega_rad_s * max(t_s, 0.0))
+        t = max(t_s, 0.0)
+        r, _ = self._ramp(t)
+        w = self.omega_rad_s
+        return 0.5 * self.stroke_m * r * math.sin(w * t) + self.second_m * r * r * math.sin(2.0 * w * t)
 
     def velocity(self, t_s: float) -> float:
         if t_s <= 0:
             return 0.0
         r, dr = self._ramp(t_s)
         w = self.omega_rad_s
-        return 0.5 * self.stroke_m * (dr * math.sin(w * t_s) + r * w * math.cos(w * t_s))
+        first = 0.5 * self.stroke_m * (dr * math.sin(w * t_s) + r * w * math.cos(w * t_s))
+        second = self.second_m * r * (2.0 * dr * math.sin(2.0 * w * t_s) + 2.0 * r * w * math.cos(2.0 * w * t_s))
+        return first + second
 
     @property
     def max_speed_m_s(self) -> float:
-        return 0.5 * self.stroke_m * self.omega_rad_s * (1.0 + (math.pi / self.omega_rad_s / self.ramp_s
-                                                                if self.ramp_s > 0 else 0.0))
+        ramp = math.pi / self.omega_rad_s / self.ramp_s if self.ramp_s > 0 else 0.0
+        return (0.5 * self.stroke_m + 2.0 * abs(self.second_m)) * self.omega_rad_s * (1.0 + ramp)
 
     def face_elevation(self, depth_m: float, g_m_s2: float = 9.81):
-        """eta_0(t) of eq. (A1): u(t) / G(omega), the progressive wave at the face (in phase
-        with the paddle's velocity), H/2 cos(omega t) once the ramp is over."""
+        """eta_0(t) of eq. (A1): the progressive wave at the face, H/2 cos(omega t) (the
+        first-order velocity over G(omega), in phase with it) plus, for order 2, the bound
+        harmonic of eq. (S2), once the ramp is over."""
         gain = absorption_gain_1_s(depth_m, 2.0 * math.pi / self.omega_rad_s, g_m_s2)
-        return lambda t_s: self.velocity(t_s) / gain
+        w = self.omega_rad_s
+
+        def eta(t_s: float) -> float:
+            if t_s <= 0:
+                return 0.0
+            r, dr = self._ramp(t_s)
+            first = 0.5 * self.stroke_m * (dr * math.sin(w * t_s) + r * w * math.cos(w * t_s)) / gain
+            return first + self.bound_m * r * r * math.cos(2.0 * w * t_s)
+        return eta
 
 
 def regular_paddle(height_m: float, period_s: float, depth_m: float, ramp_periods: float = 2.0,
-                   g_m_s2: float = 9.81) -> RegularMotion:
-    """Regular linear waves of height H and period T: the stroke S from Biesel's transfer
-    function, a half-cosine ramp over `ramp_periods` periods."""
+                   g_m_s2: float = 9.81, order: int = 1) -> RegularMotion:
+    """Regular waves of height H and period T: the stroke S from Biesel's transfer
+    function, a half-cosine ramp over `ramp_periods` periods; order 2 adds Madsen's
+    second-harmonic motion (M1), with a warning beyond its range."""
     k = linear_wavenumber(period_s, depth_m, g_m_s2)
+    wavelength = 2.0 * math.pi / k
     stroke = height_m / biesel_piston_ratio(k, depth_m)
-    return RegularMotion(stroke, 2.0 * math.pi / period_s, ramp_periods * period_s,
-                         f"regular waves H = {height_m:g} m, T = {period_s:g} s in h = {depth_m:g} m "
-                         f"(L = {2 * math.pi / k:.3f} m, stroke {stroke:.4f} m)",
-                         breaking_warning(height_m, depth_m, 2.0 * math.pi / k))
+    second = madsen_second_stroke_m(height_m, k, depth_m) if order == 2 else 0.0
+    bound = stokes_bound_second_m(height_m, k, depth_m) if order == 2 else 0.0
+    warnings = [breaking_warning(height_m, depth_m, wavelength),
+                madsen_warning(height_m, wavelength, depth_m) if order == 2 else None]
+    text = (f"regular waves H = {height_m:g} m, T = {period_s:g} s in h = {depth_m:g} m "
+            f"(L = {wavelength:.3f} m, stroke {stroke:.4f} m")
+    text += f"; second order: {second * 1e3:+.2f} mm at 2 omega)" if order == 2 else ")"
+    return RegularMotion(stroke, 2.0 * math.pi / period_s, ramp_periods * period_s, text,
+                         "; ".join(w for w in warnings if w) or None, second, bound)

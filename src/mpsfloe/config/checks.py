@@ -78,6 +78,8 @@ def placement_problem(case: Case) -> str | None:
             return "wavemaker.x_m lies outside the domain"
         if w.y_min_m < d.y_min_m - EPS_M or w.y_max_m > d.y_max_m + EPS_M:
             return "the wavemaker (y_min_m to y_max_m) reaches outside the domain"
+        if w.target_x_m is not None and not w.target_x_m < d.x_max_m:
+            return f"wavemaker.target_x_m = {w.target_x_m:g} m lies outside the tank (x_max_m = {d.x_max_m:g} m)"
     return None
 
 

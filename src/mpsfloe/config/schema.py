@@ -293,8 +293,15 @@ class WavemakerCfg(Strict):
     "long_wave" (Goring's law, the velocity uniform over the depth), "linear" (every
     frequency of the target through the piston transfer function of its own kh; waves.py
     eq. L1) or "auto" (solitary: long_wave; cnoidal: long_wave below kh = 0.5, else linear).
-    absorption: the paddle also absorbs the waves that come back to it (waves.py eq. A1),
-    from the surface it measures at its face, low-passed over absorption_filter_s."""
+    order (regular waves): 1 (linear) or 2 (Madsen's second-order correction, waves.py
+    eq. M1, so that no free second harmonic travels down the tank). target_x_m: height_m
+    is asked for there, not at the paddle; the paddle is driven for paddle_height_m, which
+    a run finds before it starts (mpsfloe.wave_target) by target_method "calibration"
+    (short runs of the case, at most calibration_runs, until the height at target_x_m is
+    within calibration_tolerance of height_m) or "shoaling" (linear shoaling over the
+    still-water depths); give paddle_height_m to skip that. absorption: the paddle
+    also absorbs the waves that come back to it (waves.py eq. A1), from the surface it
+    measures at its face, low-passed over absorption_filter_s."""
     x_m: Finite
     y_min_m: Finite
     y_max_m: Finite
@@ -304,6 +311,12 @@ class WavemakerCfg(Strict):
     period_s: Positive | None = None
     ramp_periods: Annotated[float, Field(strict=True, ge=0)] = 2.0
     theory: Literal["auto", "long_wave", "linear"] = "auto"
+    order: Literal[1, 2] = 1
+    target_x_m: Finite | None = None
+    target_method: Literal["calibration", "shoaling"] = "calibration"
+    calibration_runs: Annotated[int, Field(strict=True, ge=1, le=10)] = 3
+    calibration_tolerance: Annotated[float, Field(strict=True, gt=0, lt=0.5, allow_inf_nan=False)] = 0.02
+    paddle_height_m: Positive | None = None
     file: StrictStr | None = None
     start_time_s: NonNegative = 0.0
     absorption: StrictBool = False
@@ -318,6 +331,13 @@ class WavemakerCfg(Strict):
         missing = [k for k in need if getattr(self, k) is None]
         if missing:
             raise ValueError(f"wave = \"{self.wave}\" needs {', '.join(missing)}")
+        if self.target_x_m is not None and self.wave not in ("solitary", "cnoidal", "regular"):
+            raise ValueError(f"target_x_m needs a wave of a given height (solitary, cnoidal or regular), "
+                             f"not \"{self.wave}\"")
+        if self.target_x_m is not None and self.target_x_m <= self.x_m:
+            raise ValueError(f"target_x_m = {self.target_x_m:g} m lies behind the paddle's face (x_m = {self.x_m:g} m)")
+        if self.order == 2 and self.wave != "regular":
+            raise ValueError(f"order = 2 is for wave = \"regular\", not \"{self.wave}\"")
         if self.depth_m > self.y_max_m - self.y_min_m:
             raise ValueError("depth_m is deeper than the paddle is high (y_max_m - y_min_m)")
         return self
