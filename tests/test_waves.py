@@ -451,3 +451,44 @@ def test_the_calibration_loop_finds_the_paddle_height(tmp_path, monkeypatch):
     shoaled, record = find_paddle_height(too_high.model_copy(update={"wavemaker": too_high.wavemaker.model_copy(
         update={"target_method": "shoaling", "height_m": 0.2})}), tmp_path / "y", say=lines.append)
     assert record["runs"] == [] and "breaks at the paddle" in record["warning"]
+
+
+def _packet(t, amplitude=0.02, period=0.8, centre=3.0, width=0.5):
+    """A wave group at the paddle: a Gaussian envelope over a carrier of the given period."""
+    return amplitude * np.exp(-((t - centre) / width) ** 2) * np.cos(2 * math.pi * (t - centre) / period)
+
+
+def test_elevation_paddle_rebuilds_its_target_record():
+    """wave = "elevation" (eq. L1 for a record): a wave group given as the elevation at the
+    paddle is rebuilt from the paddle's own motion by linear theory to 1e-3 of its
+    amplitude; a record that starts moving at once is warned about; Goring's law for a
+    long, low crest has the stroke c / h times the crest's integral (mass)."""
+    h = 0.3
+    t = np.arange(0.0, 6.0, 0.01)
+    eta = _packet(t)
+    motion = waves.elevation_paddle(t, eta, h)
+    assert motion.warning is None and "linear" in motion.description
+    dt = 0.002
+    grid = np.arange(0.0, 8.0, dt)
+    u = np.array([motion.velocity(x) for x in grid])
+    rebuilt = waves.linear_paddle_elevation(u, dt, h)
+    assert np.abs(rebuilt - _packet(grid)).max() < 1e-3 * 0.02
+    abrupt = waves.elevation_paddle(t, _packet(t, centre=0.6), h)
+    assert "still stretch" in abrupt.warning
+    long_crest = 0.005 / np.cosh((t - 3.0) / 0.6) ** 2
+    goring = waves.elevation_paddle(t, long_crest, h, theory="long_wave")
+    c = math.sqrt(9.81 * h)
+    assert goring.stroke_m == pytest.approx(c / h * np.trapezoid(long_crest / (1 + long_crest / h), t), rel=0.02)
+
+
+def test_elevation_wave_from_a_case_file(tmp_path):
+    from mpsfloe.boundaries import paddle_motion
+    from mpsfloe.config import load_case
+    t = np.arange(0.0, 6.0, 0.01)
+    (tmp_path / "eta.csv").write_text("time_s,eta_m\n" + "".join(f"{a:.2f},{b:.6f}\n" for a, b in zip(t, _packet(t))))
+    case, _ = load_case("solitary_wave", ['wavemaker.wave="elevation"', f'wavemaker.file="{tmp_path / "eta.csv"}"'])
+    motion = paddle_motion(case.wavemaker, 9.81)
+    assert "eta.csv" in motion.description and motion.max_speed_m_s > 0
+    (tmp_path / "bad.csv").write_text("time_s,displacement_m\n0,0\n1,0\n")
+    with pytest.raises(ValueError, match="time_s,eta_m"):
+        paddle_motion(case.wavemaker.model_copy(update={"file": str(tmp_path / "bad.csv")}), 9.81)

@@ -37,27 +37,33 @@ from mpsfloe.state import (DUMMY, FLUID, INFLOW_WALL, MOVER_INFLOW, MOVER_NONE, 
                            PADDLE, Particles)
 from mpsfloe.gauges import surface_level
 from mpsfloe.waves import (PaddleMotion, absorption_gain_1_s, absorption_velocity_m_s, cnoidal_paddle,
-                           regular_paddle, solitary_paddle)
+                           elevation_paddle, regular_paddle, solitary_paddle)
 
 
-def read_timeseries(path: str) -> PaddleMotion:
-    """A paddle motion from a CSV file with a header and columns time_s, displacement_m."""
+def read_series(path: str, column: str) -> np.ndarray:
+    """Rows (time_s, value) of a CSV file with the header 'time_s,<column>'."""
     p = Path(path)
     try:
         with open(p, newline="") as fh:
             rows = list(csv.reader(fh))
     except OSError as exc:
         raise ValueError(f"wavemaker.file '{p}' cannot be read: {exc.strerror}") from None
-    if not rows or [c.strip() for c in rows[0][:2]] != ["time_s", "displacement_m"]:
-        raise ValueError(f"wavemaker.file '{p}': the first line must be 'time_s,displacement_m'")
+    if not rows or [c.strip() for c in rows[0][:2]] != ["time_s", column]:
+        raise ValueError(f"wavemaker.file '{p}': the first line must be 'time_s,{column}'")
     try:
         data = np.array([[float(r[0]), float(r[1])] for r in rows[1:] if r], dtype=float)
     except (ValueError, IndexError):
         raise ValueError(f"wavemaker.file '{p}': every line needs two numbers") from None
     if len(data) < 2 or not np.isfinite(data).all() or (np.diff(data[:, 0]) <= 0).any():
         raise ValueError(f"wavemaker.file '{p}': needs two or more rows with increasing time_s")
+    return data
+
+
+def read_timeseries(path: str) -> PaddleMotion:
+    """A paddle motion from a CSV file with a header and columns time_s, displacement_m."""
+    data = read_series(path, "displacement_m")
     return PaddleMotion(data[:, 0] - data[0, 0], data[:, 1] - data[0, 1],
-                        f"time series from {p.name} ({len(data)} samples)")
+                        f"time series from {Path(path).name} ({len(data)} samples)")
 
 
 def paddle_motion(cfg: WavemakerCfg, g_m_s2: float):
@@ -73,6 +79,10 @@ def paddle_motion(cfg: WavemakerCfg, g_m_s2: float):
                               order=cfg.order)
     if cfg.wave == "timeseries":
         return read_timeseries(cfg.file)
+    if cfg.wave == "elevation":
+        data = read_series(cfg.file, "eta_m")
+        return elevation_paddle(data[:, 0], data[:, 1], cfg.depth_m, g_m_s2, theory=cfg.theory,
+                                source=Path(cfg.file).name)
     return PaddleMotion(np.array([0.0, 1.0]), np.zeros(2), "still paddle")
 
 

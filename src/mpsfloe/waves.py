@@ -410,6 +410,45 @@ def solitary_paddle(height_m: float, depth_m: float, g_m_s2: float = 9.81,
 
 
 LONG_WAVE_KH = 0.5   # theory = "auto": Goring's long-wave law below this kh, linear theory above
+ELEVATION_LEAD_SQRT_H_G = 5.0   # the linear paddle answers a crest this many sqrt(h / g) before it
+
+
+def elevation_paddle(time_s: np.ndarray, eta_m: np.ndarray, depth_m: float, g_m_s2: float = 9.81,
+                     theory: str = "auto", source: str = "a record") -> PaddleMotion:
+    """The paddle for a target elevation record at the paddle (wave = "elevation"; a
+    focused group, a measured record, any transient): theory "linear" (and "auto") by
+    eq. (L1), each Fourier component through the piston transfer function of its own
+    kh, on a grid of at most 5 ms; "long_wave" by Goring's law (G1) with c = sqrt(g h).
+    The record's times are the run's (from wavemaker.start_time_s); linear theory is not
+    causal, so the paddle starts to move ELEVATION_LEAD_SQRT_H_G sqrt(h/g) before the
+    record's first sample, and a record that does not begin with that long a still
+    stretch gets a warning. The motion runs on as long after the record's end."""
+    t_in = np.asarray(time_s, float)
+    eta_in = np.asarray(eta_m, float) - float(eta_m[0])
+    lead = ELEVATION_LEAD_SQRT_H_G * math.sqrt(depth_m / g_m_s2)
+    height = float(eta_in.max() - min(eta_in.min(), 0.0))
+    notes = [breaking_warning(height, depth_m, None)]
+    moving = np.flatnonzero(np.abs(eta_in) > 1e-3 * max(height, 1e-12))
+    quiet_s = t_in[moving[0]] - t_in[0] if moving.size else np.inf
+    if theory == "long_wave":
+        c = math.sqrt(g_m_s2 * depth_m)
+        t, xi = goring_motion(lambda x, tt: float(np.interp(tt - x / c, t_in, eta_in, left=0.0, right=0.0)),
+                              c, depth_m, float(t_in[-1]), samples=max(2001, 4 * t_in.size))
+        return PaddleMotion(t, xi, f"elevation record {source} (long-wave paddle theory, stroke {xi[-1]:.4f} m)",
+                            "; ".join(n for n in notes if n) or None, celerity_m_s=c)
+    if quiet_s < lead:
+        notes.append(f"the elevation record starts moving {quiet_s:.2f} s after its first sample; the linear "
+                     f"paddle answers a crest up to {lead:.2f} s before it, so begin the record with that "
+                     "long a still stretch (or delay it) for the paddle to make it whole")
+    dt = min(float(np.median(np.diff(t_in))), 0.005)
+    t = np.arange(t_in[0] - lead, t_in[-1] + lead + 0.5 * dt, dt)
+    eta = np.interp(t, t_in, eta_in, left=0.0, right=0.0)
+    u = linear_paddle_velocity(eta, dt, depth_m, g_m_s2)
+    xi = np.concatenate([[0.0], np.cumsum(0.5 * (u[1:] + u[:-1]) * dt)])
+    keep = t >= min(0.0, t_in[0])
+    return PaddleMotion(t[keep], xi[keep] - xi[keep][0],
+                        f"elevation record {source} (linear paddle theory, stroke {xi[-1]:.4f} m)",
+                        "; ".join(n for n in notes if n) or None)
 
 
 def cnoidal_paddle(height_m: float, period_s: float, depth_m: float,

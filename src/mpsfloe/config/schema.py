@@ -287,7 +287,9 @@ class WavemakerCfg(Strict):
     """A piston wavemaker: a vertical wall (wall and dummy rows) whose face is at x_m at
     rest and moves by xi(t). wave: "solitary" (Goring 1978; height_m), "cnoidal" (one
     wave of cnoidal form; height_m, period_s), "regular" (linear waves through Biesel's
-    transfer function; height_m, period_s, ramp_periods), "timeseries" (a CSV file of
+    transfer function; height_m, period_s, ramp_periods), "elevation" (a CSV file of
+    time_s, eta_m: the target elevation at the paddle, made by the paddle through theory
+    "linear"/"auto" or "long_wave"), "timeseries" (a CSV file of
     time_s, displacement_m), or "still" (the paddle stays put). depth_m is the still-water
     depth at the paddle; the wave starts at start_time_s. theory (solitary and cnoidal):
     "long_wave" (Goring's law, the velocity uniform over the depth), "linear" (every
@@ -306,7 +308,7 @@ class WavemakerCfg(Strict):
     y_min_m: Finite
     y_max_m: Finite
     depth_m: Positive
-    wave: Literal["solitary", "cnoidal", "regular", "timeseries", "still"]
+    wave: Literal["solitary", "cnoidal", "regular", "timeseries", "elevation", "still"]
     height_m: Positive | None = None
     period_s: Positive | None = None
     ramp_periods: Annotated[float, Field(strict=True, ge=0)] = 2.0
@@ -327,7 +329,7 @@ class WavemakerCfg(Strict):
         if self.y_max_m <= self.y_min_m:
             raise ValueError("y_max_m must be larger than y_min_m")
         need = {"solitary": ("height_m",), "cnoidal": ("height_m", "period_s"),
-                "regular": ("height_m", "period_s"), "timeseries": ("file",), "still": ()}[self.wave]
+                "regular": ("height_m", "period_s"), "timeseries": ("file",), "elevation": ("file",), "still": ()}[self.wave]
         missing = [k for k in need if getattr(self, k) is None]
         if missing:
             raise ValueError(f"wave = \"{self.wave}\" needs {', '.join(missing)}")
