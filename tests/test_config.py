@@ -142,3 +142,11 @@ def test_a_run_written_before_an_option_existed_has_the_same_setup():
     assert run_setup(old) != run_setup(today)
     old["mps"]["no_such_key"] = 1
     assert run_setup(old) is None
+
+
+def test_validate_offers_every_validation():
+    from mpsfloe.cli import _parser
+    from mpsfloe.validation import VALIDATIONS
+    sub = next(a for a in _parser()._actions if a.dest == "command")
+    only = next(a for a in sub.choices["validate"]._actions if a.dest == "only")
+    assert list(only.choices) == list(VALIDATIONS)

@@ -492,3 +492,26 @@ def test_elevation_wave_from_a_case_file(tmp_path):
     (tmp_path / "bad.csv").write_text("time_s,displacement_m\n0,0\n1,0\n")
     with pytest.raises(ValueError, match="time_s,eta_m"):
         paddle_motion(case.wavemaker.model_copy(update={"file": str(tmp_path / "bad.csv")}), 9.81)
+
+
+def test_focused_group_focuses_by_linear_theory():
+    """eq. (F1): the group's components add up to A at the focus and time; linear
+    propagation of the paddle motion made from the group's elevation at the paddle
+    (wave = "elevation") rebuilds the focus, 1.5 m away, to 2 % of A at its time (a group
+    focused by the wrong dispersion would miss it by far more)."""
+    h, A, xf, tf = 0.2, 0.03, 1.5, 5.0
+    t = np.arange(0.0, 8.0, 0.005)
+    args = (A, 0.7, 1.3, 24, h, xf, tf)
+    focus = waves.focused_group(t, xf, *args)
+    assert focus.max() == pytest.approx(A, rel=1e-9) and t[focus.argmax()] == pytest.approx(tf, abs=0.005)
+    late = t >= 1.0                                        # a still second, then the tapered group
+    record = np.where(late, 0.0, 0.0)
+    record[late] = waves.tapered(t[late], waves.focused_group(t[late], 0.0, *args), 1.0)
+    assert record[late][0] == 0.0 and record[-1] == pytest.approx(0.0, abs=1e-9)
+    motion = waves.elevation_paddle(t, record, h)
+    assert motion.warning is None
+    grid = np.arange(0.0, 8.0, 0.002)
+    u = np.array([motion.velocity(x) for x in grid])
+    at_focus = waves.linear_elevation_at(xf, u, 0.002, h)
+    assert at_focus.max() == pytest.approx(A, rel=0.02)     # measured +1.1 % (the taper, the spline)
+    assert grid[at_focus.argmax()] == pytest.approx(tf, abs=0.01)

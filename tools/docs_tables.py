@@ -285,12 +285,30 @@ def flume_table(res: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def focused_group_table(res: dict) -> str:
+    """The focused group made by wave = "elevation" (validation.run_focused_group)."""
+    r = res.get("focused_group")
+    if not r:
+        return "(not measured yet: run `mpsfloe validate --only focused_group`)\n"
+    lines = [f"A = {100 * r['amplitude_m']:g} cm, {r['components']} components over {r['f_min_hz']:g}-"
+             f"{r['f_max_hz']:g} Hz, focused {r['focus_distance_m']:g} m from the paddle at "
+             f"{r['focus_time_s']:g} s, d = {100 * r['spacing_m']:g} cm: the largest elevation at each gauge "
+             "and its time, MPS beside linear theory from the paddle's recorded motion:", "",
+             "| gauge | MPS crest | linear theory | MPS / linear | MPS time | linear time |",
+             "|---|---|---|---|---|---|"]
+    for name, g in r["gauges"].items():
+        lines.append(f"| {name} ({g['distance_m']:g} m) | {1000 * g['crest_m']:.1f} mm | {1000 * g['linear_m']:.1f} mm | "
+                     f"{g['crest_m'] / g['linear_m']:.2f} | {g['crest_time_s']:.2f} s | {g['linear_time_s']:.2f} s |")
+    return "\n".join(lines) + "\n"
+
+
 TARGETS = {"validation": (ROOT / "README.md", readme_validation),
            "measured": (ROOT / "docs" / "validation.md", validation_measured),
            "still_water": (ROOT / "docs" / "validation.md", still_water_table),
            "paddle_theory": (ROOT / "docs" / "validation.md", paddle_theory_table),
            "paddle_absorption": (ROOT / "docs" / "validation.md", paddle_absorption_table),
-           "flume": (ROOT / "docs" / "validation.md", flume_table)}
+           "flume": (ROOT / "docs" / "validation.md", flume_table),
+           "focused_group": (ROOT / "docs" / "validation.md", focused_group_table)}
 
 
 def render(path: Path, res: dict) -> str:

@@ -563,6 +563,50 @@ def run_short_crest(run_dir: Path, theory: str, height_m: float = 0.03, period_s
     return out
 
 
+FOCUSED_GROUP = {"amplitude_m": 0.03, "f_min_hz": 0.7, "f_max_hz": 1.3, "components": 24,
+                 "focus_distance_m": 1.5, "focus_time_s": 5.0}   # kh 0.6-1.5 in the tank's 0.2 m
+
+
+def run_focused_group(run_dir: Path, spacing_m: float = 0.01, overrides=()) -> dict:
+    """A linear focused group (waves.focused_group, FOCUSED_GROUP: crest A = 3 cm 1.5 m
+    from the paddle at 5 s) made by wave = "elevation" in the solitary_wave tank, d =
+    spacing_m, to 6 s (before the end wall's reflection comes back): at gauges 0.5 m,
+    1.0 m and at the focus, the largest eta and its time, beside linear theory from the
+    paddle's own recorded motion (waves.linear_elevation_at)."""
+    from mpsfloe import waves
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    case, _ = load_case("solitary_wave")
+    depth, x_paddle = case.wavemaker.depth_m, case.wavemaker.x_m
+    fg = FOCUSED_GROUP
+    t = np.arange(0.0, 8.0, 0.005)
+    late = t >= 1.0                       # a still second, then the group tapered over 1 s
+    eta = np.zeros_like(t)
+    eta[late] = waves.tapered(t[late], waves.focused_group(
+        t[late], 0.0, fg["amplitude_m"], fg["f_min_hz"], fg["f_max_hz"], fg["components"], depth,
+        fg["focus_distance_m"], fg["focus_time_s"]), 1.0)
+    record = run_dir.parent / f"{run_dir.name}_elevation.csv"
+    record.write_text("time_s,eta_m\n" + "".join(f"{a:.3f},{b:.7f}\n" for a, b in zip(t, eta)))
+    gauges = {"G05": 0.5, "G10": 1.0, "focus": fg["focus_distance_m"]}
+    run_case("solitary_wave", run_dir, [
+        'wavemaker.wave="elevation"', f'wavemaker.file="{record}"', "time.end_time_s=6.0", "output.vtu=false",
+        f"particles.spacing_m={spacing_m}", "output.gauge_interval_s=0.005",
+        "gauges=[" + ", ".join(f"{{name = '{n}', x_m = {x_paddle + x:.4f}}}" for n, x in gauges.items()) + "]",
+        *overrides])
+    paddle, g = read_csv(run_dir / "paddle.csv"), read_csv(run_dir / "gauges.csv")
+    dt = float(paddle["time_s"][1] - paddle["time_s"][0])
+    u = np.gradient(paddle["displacement_m"], dt)
+    out = {"spacing_m": spacing_m, **fg, "gauges": {}}
+    for name, x in gauges.items():
+        sel = g["gauge"] == name
+        linear = waves.linear_elevation_at(x, u, dt, depth)
+        k_mps, k_lin = int(np.nanargmax(g["eta_m"][sel])), int(np.argmax(linear))
+        out["gauges"][name] = {"distance_m": x, "crest_m": float(g["eta_m"][sel][k_mps]),
+                               "crest_time_s": float(g["time_s"][sel][k_mps]),
+                               "linear_m": float(linear[k_lin]), "linear_time_s": float(paddle["time_s"][0] + k_lin * dt)}
+    return out
+
+
 REFLECTION_HALF_WINDOW_S = 0.3   # paddle_reflection's window about each crest's arrival
 
 
@@ -731,7 +775,7 @@ def plot_channel(run_dir: Path, path: Path) -> None:
     plt.close(fig)
 
 
-VALIDATIONS = ("hydrostatic", "still_water", "plate", "impact", "dam_break", "channel", "waves")
+VALIDATIONS = ("hydrostatic", "still_water", "plate", "impact", "dam_break", "channel", "waves", "focused_group")
 
 
 def validate_all(out_dir: Path, only=None) -> dict:
@@ -817,5 +861,7 @@ def validate_all(out_dir: Path, only=None) -> dict:
                                 for n, (label, over) in enumerate(flumes)}
             summary["paddle_theory"] = {th: run_short_crest(Path(tmp) / f"crest_{th}", th)
                                         for th in ("long_wave", "linear")}
+        if "focused_group" in wanted:
+            summary["focused_group"] = run_focused_group(Path(tmp) / "focused")
     results_path.write_text(json.dumps(summary, indent=2) + "\n")
     return summary

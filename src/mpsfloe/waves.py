@@ -277,6 +277,30 @@ def linear_paddle(eta_at, duration_s: float, period_s: float, depth_m: float, g_
     return t, xi
 
 
+def focused_group(t_s, distance_m: float, amplitude_m: float, f_min_hz: float, f_max_hz: float,
+                  components: int, depth_m: float, focus_distance_m: float, focus_time_s: float,
+                  g_m_s2: float = 9.81) -> np.ndarray:
+    """A linear focused wave group at distance_m from the paddle: `components` equal
+    amplitudes a = A / N at frequencies spread evenly over [f_min, f_max], in phase at
+    the focus (distance x_f, time t_f), where they add up to the crest A:
+        eta(x, t) = sum_n a cos(k_n (x - x_f) - omega_n (t - t_f))               (F1)
+    with k_n from the dispersion relation. At x = 0 it is the elevation a paddle of
+    wave = "elevation" is given to make the group (tapered to still water at the record's
+    ends: tapered)."""
+    t = np.asarray(t_s, dtype=float)
+    omega = 2.0 * math.pi * np.linspace(f_min_hz, f_max_hz, components)
+    k = linear_kh(omega, depth_m, g_m_s2) / depth_m
+    phase = k[None, :] * (distance_m - focus_distance_m) - omega[None, :] * (t[:, None] - focus_time_s)
+    return amplitude_m / components * np.cos(phase).sum(axis=1)
+
+
+def tapered(t_s, eta_m, ramp_s: float) -> np.ndarray:
+    """A record brought to zero at both ends by half-cosine ramps ramp_s long."""
+    t = np.asarray(t_s, dtype=float)
+    edge = np.minimum(t - t[0], t[-1] - t) / ramp_s
+    return np.asarray(eta_m, dtype=float) * np.where(edge < 1.0, 0.5 * (1.0 - np.cos(math.pi * np.clip(edge, 0, 1))), 1.0)
+
+
 def incident_reflected(t_s: np.ndarray, eta1_m: np.ndarray, eta2_m: np.ndarray, period_s: float,
                        separation_m: float, depth_m: float, g_m_s2: float = 9.81) -> tuple[float, float]:
     """Amplitudes (incident, reflected) of a regular wave from two gauges separation_m
@@ -422,13 +446,17 @@ def elevation_paddle(time_s: np.ndarray, eta_m: np.ndarray, depth_m: float, g_m_
     The record's times are the run's (from wavemaker.start_time_s); linear theory is not
     causal, so the paddle starts to move ELEVATION_LEAD_SQRT_H_G sqrt(h/g) before the
     record's first sample, and a record that does not begin with that long a still
-    stretch gets a warning. The motion runs on as long after the record's end."""
+    stretch gets a warning, as does one that does not start and end at eta = 0. The
+    motion runs on as long after the record's end."""
     t_in = np.asarray(time_s, float)
-    eta_in = np.asarray(eta_m, float) - float(eta_m[0])
+    eta_in = np.asarray(eta_m, float)
     lead = ELEVATION_LEAD_SQRT_H_G * math.sqrt(depth_m / g_m_s2)
     height = float(eta_in.max() - min(eta_in.min(), 0.0))
     notes = [breaking_warning(height, depth_m, None)]
-    moving = np.flatnonzero(np.abs(eta_in) > 1e-3 * max(height, 1e-12))
+    if abs(eta_in[0]) > 0.01 * height or abs(eta_in[-1]) > 0.01 * height:
+        notes.append("the elevation record does not start and end at still water (eta = 0); "
+                     "the paddle makes a step there")
+    moving = np.flatnonzero(np.abs(eta_in) > 0.01 * max(height, 1e-12))
     quiet_s = t_in[moving[0]] - t_in[0] if moving.size else np.inf
     if theory == "long_wave":
         c = math.sqrt(g_m_s2 * depth_m)
