@@ -234,6 +234,12 @@ def write_html(run_dir: Path, case: dict, summary: dict, results: list[FloeResul
               ("particle-steps per second", f"{summary.get('particle_steps_per_s', math.nan):.3g}")]
     if case.get("wavemaker"):
         params.append(("wavemaker", (summary.get("paddle") or {}).get("motion", "")))
+        target = summary.get("wave_target")
+        if target:
+            params.append(("wave target", f"{target['asked_m']:g} m asked at x = {target['target_x_m']:g} m; "
+                                          f"{target['measured_m']:.4f} m measured there ({100 * target['ratio']:.0f} %) "
+                                          f"with the paddle driven for {target['paddle_height_m']:.4f} m "
+                                          f"({target['method']}; wave_target.json)"))
     if case.get("inflow"):
         params.append(("inflow", f"{case['inflow'].get('velocity_m_s') or 'profile'} m/s over "
                                  f"{case['inflow']['depth_m']:g} m"))
