@@ -367,6 +367,20 @@ def test_a_wave_target_outside_the_tank_exits_2_with_one_line(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1 and "outside the tank" in r.stderr
 
 
+def test_mpsfloe_check_describes_the_wave_target_and_its_breaking():
+    """`mpsfloe check` says the depths, the shoaling estimate and how the height will be
+    found, and warns when the asked height breaks where it is asked for (0.78 h)."""
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, "-m", "mpsfloe", "check", "tank_spilling", "--set", "wavemaker.target_x_m=3.0",
+                        "--set", "wavemaker.height_m=0.15"], capture_output=True, text=True)
+    assert r.returncode == 0 and "still depth 0.250 m" in r.stdout and "calibration runs" in r.stdout
+    assert "breaking limit at the target" not in r.stderr
+    r = subprocess.run([sys.executable, "-m", "mpsfloe", "check", "tank_spilling", "--set", "wavemaker.target_x_m=3.0",
+                        "--set", "wavemaker.height_m=0.21"], capture_output=True, text=True)
+    assert "breaking limit at the target, 0.78 h = 0.1950 m" in r.stderr
+
+
 def test_a_wave_target_where_there_is_no_water(tmp_path):
     from mpsfloe.config import load_case
     from mpsfloe.wave_target import find_paddle_height

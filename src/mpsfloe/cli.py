@@ -108,6 +108,13 @@ def cmd_check(args) -> int:
     counts = geo.particles.counts_by_kind()
     print(f"{case.case.name}: {geo.particles.count} particles " +
           ", ".join(f"{k} {v}" for k, v in counts.items()))
+    from mpsfloe.state import FLUID
+    from mpsfloe.wave_target import describe_target
+    target, breaks = _build(case, lambda c: describe_target(c, geo.particles.pos_m[geo.particles.kind == FLUID]))
+    if target:
+        print(target)
+    if breaks:
+        print(f"warning: wave target: {breaks}", file=sys.stderr)
     return 0
 
 

@@ -132,6 +132,38 @@ def breaking_height_m(case: Case, g_m_s2: float) -> float:
     return 0.99 * limit
 
 
+def breaking_at_target(height_m: float, depth_target_m: float) -> str | None:
+    """A warning when the asked height would break where it is asked for (McCowan's
+    H/h = 0.78 there), else None."""
+    limit = waves.BREAKING_H_OVER_h * depth_target_m
+    if height_m <= limit:
+        return None
+    return (f"the asked height {height_m:g} m exceeds the breaking limit at the target, "
+            f"{waves.BREAKING_H_OVER_h} h = {limit:.4f} m in its {depth_target_m:.3f} m of water: "
+            "the wave breaks before it gets there")
+
+
+def describe_target(case: Case, fluid_pos_m: np.ndarray) -> tuple[str | None, str | None]:
+    """For `mpsfloe check`: a line with the depths, the shoaling estimate of the paddle
+    height and what the run will do to find it, and a warning when the asked height breaks
+    at the target ((None, None) without a target)."""
+    w = case.wavemaker
+    if w is None or w.target_x_m is None:
+        return None, None
+    g = case.fluid.gravity_m_s2
+    depth = float(still_depth_m(fluid_pos_m, w.target_x_m, case.particles.spacing_m)[0])
+    if depth <= 0.0:
+        raise ValueError(f"wavemaker.target_x_m = {w.target_x_m:g} m lies where there is no water")
+    ks = shoaling_coefficient(w.depth_m, depth, _wave_period(case), g)
+    how = (f"given: {w.paddle_height_m:g} m" if w.paddle_height_m is not None else
+           "by linear shoaling" if w.target_method == "shoaling" else
+           f"from up to {w.calibration_runs} calibration runs, starting there")
+    return (f"wave target: {w.height_m:g} m asked at x = {w.target_x_m:g} m (still depth {depth:.3f} m, "
+            f"{w.depth_m:g} m at the paddle); linear shoaling K_s = {ks:.3f} puts the paddle at "
+            f"{min(w.height_m / ks, breaking_height_m(case, g)):.4f} m; the paddle height {how}",
+            breaking_at_target(w.height_m, depth))
+
+
 def _calibration_case(case: Case, paddle_height_m: float, end_time_s: float) -> Case:
     from mpsfloe.config.loading import load_case_data
     data = case.model_dump(mode="json")
@@ -209,7 +241,10 @@ def find_paddle_height(case: Case, run_dir: Path, say=print, progress: bool = Fa
     travel = _travel_time_s(fluid, w.x_m, w.target_x_m, d, g, period, regular)
     record = {"target_x_m": w.target_x_m, "target_height_m": w.height_m, "method": w.target_method,
               "depth_paddle_m": w.depth_m, "depth_target_m": depth_target, "shoaling_coefficient": ks,
-              "breaking_height_at_paddle_m": limit, "runs": [], "warning": None}
+              "breaking_height_at_paddle_m": limit, "runs": [], "warning": None,
+              "breaking_at_target": breaking_at_target(w.height_m, depth_target)}
+    if record["breaking_at_target"]:
+        say(f"warning: wave target: {record['breaking_at_target']}")
     paddle = min(w.height_m / ks, limit)
     if w.target_method == "calibration":
         for n in range(w.calibration_runs):
