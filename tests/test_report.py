@@ -94,6 +94,22 @@ def test_modes_of_synthetic_angle_series(tmp_path):
     assert results[3].net_dx_m == pytest.approx(0.0) and results[4].carried_over
 
 
+def test_report_lists_the_wave_target(tmp_path):
+    """report.html gives the asked, measured and paddle heights of a run with a wave target
+    (summary.json's wave_target, written by wave_target.report_target)."""
+    t = np.linspace(0, 4, 41)
+    synthetic_run(tmp_path, [(t, 0.5 + 0 * t, 0.4336 + 0 * t, 0 * t)])
+    case = json.loads((tmp_path / "case.json").read_text())
+    case["wavemaker"] = {"wave": "solitary", "height_m": 0.06, "target_x_m": 2.0}
+    (tmp_path / "case.json").write_text(json.dumps(case))
+    (tmp_path / "summary.json").write_text(json.dumps({"paddle": {"motion": "solitary"}, "wave_target": {
+        "target_x_m": 2.0, "asked_m": 0.06, "measured_m": 0.0594, "ratio": 0.99, "paddle_height_m": 0.0661,
+        "method": "calibration"}}))
+    make_report(tmp_path, animation=False)
+    page = (tmp_path / "report.html").read_text()
+    assert "0.06 m asked at x = 2 m; 0.0594 m measured there (99 %)" in page and "0.0661 m" in page
+
+
 def test_peak_is_taken_before_submergence():
     t = np.linspace(0, 4, 401)
     angle = np.where(t < 2, 20 * t, 40 + 100 * (t - 2))   # 40 degrees at t = 2, then a big spin
