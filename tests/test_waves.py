@@ -424,7 +424,7 @@ class _StubRun:
         rows = "".join(f"{tt:.2f},target,{w.target_x_m},{e:.6f}\n" for tt, e in zip(t, eta))
         (self.out / "gauges.csv").write_text("time_s,gauge,x_m,eta_m\n" + rows)
         (self.out / "case.json").write_text(json.dumps(self.case.model_dump(mode="json")))
-        (self.out / "summary.json").write_text("{}")
+        (self.out / "summary.json").write_text(json.dumps({"simulated_time_s": self.case.time.end_time_s}))
         return {}
 
 
@@ -451,6 +451,10 @@ def test_the_calibration_loop_finds_the_paddle_height(tmp_path, monkeypatch):
     _StubRun(found, tmp_path).run()                      # the main run
     out = report_target(tmp_path)
     assert out["ratio"] == pytest.approx(1.0, abs=0.03) and "wave_target" in json.loads((tmp_path / "summary.json").read_text())
+    assert out["passed"]
+    short = found.model_copy(update={"time": found.time.model_copy(update={"end_time_s": 1.0})})
+    _StubRun(short, tmp_path).run()                      # a run that ends before the crest arrives
+    assert not report_target(tmp_path)["passed"]
     again, none = find_paddle_height(found, tmp_path)    # a resumed run: found already
     assert none is None and again is found
     too_high, _ = load_case("solitary_wave", ["wavemaker.target_x_m=2.0", "wavemaker.height_m=0.06",
@@ -529,3 +533,27 @@ def test_focused_group_focuses_by_linear_theory():
     at_focus = waves.linear_elevation_at(xf, u, 0.002, h)
     assert at_focus.max() == pytest.approx(A, rel=0.02)     # measured +1.1 % (the taper, the spline)
     assert grid[at_focus.argmax()] == pytest.approx(tf, abs=0.01)
+
+
+def test_an_ensemble_shares_one_paddle_height_per_grid_point(tmp_path, monkeypatch):
+    """The members of an ensemble with a wave target get the paddle height found once for
+    their grid point (the runs stubbed), so they differ only in their perturbation; the
+    command run again reuses it without calibrating."""
+    import mpsfloe.simulation
+    from mpsfloe.ensemble.plan import Perturbation, plan
+    from mpsfloe.wave_target import shared_paddle_heights
+    monkeypatch.setattr(mpsfloe.simulation, "Simulation", _StubRun)
+    _StubRun.runs = []
+    sets = ["wavemaker.target_x_m=2.0", "wavemaker.height_m=0.03", "particles.spacing_m=0.02"]
+    members = plan("solitary_wave", tmp_path, 3, sets, [("wavemaker.height_m", [0.03, 0.025])], Perturbation(0.001, 0.0))
+    shared = shared_paddle_heights(members, "solitary_wave", say=lambda line: None)
+    heights = {}
+    for m in shared:
+        value = float(next(o for o in m.overrides if o.startswith("wavemaker.paddle_height_m=")).split("=")[1])
+        heights.setdefault(m.point, set()).add(value)
+        assert m.setup["wavemaker"]["paddle_height_m"] == value
+    assert all(len(v) == 1 for v in heights.values()) and len(heights) == 2
+    calibrated = len(_StubRun.runs)
+    assert 2 <= calibrated <= 2 * 3
+    again = shared_paddle_heights(members, "solitary_wave", say=lambda line: None)
+    assert len(_StubRun.runs) == calibrated and [m.overrides for m in again] == [m.overrides for m in shared]

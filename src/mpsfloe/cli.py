@@ -145,6 +145,10 @@ def cmd_ensemble(args) -> int:
     out = args.out or Path("runs") / f"{case.case.name}_{args.command}"
     case_arg = str(Path(args.case).resolve()) if Path(args.case).suffix == ".toml" else args.case
     members = plan(case_arg, out.resolve(), args.members, args.set, vary, perturbation)
+    from mpsfloe.wave_target import shared_paddle_heights
+    members, status = _calibrated(case, lambda c: shared_paddle_heights(members, case_arg, say=_say_now))
+    if status is not None:
+        return status
     conflicts = [c for m in members if (c := conflicting(m))]
     if conflicts:
         more = f" (and {len(conflicts) - 1} more)" if len(conflicts) > 1 else ""
@@ -227,16 +231,10 @@ def cmd_run(args) -> int:
         except RunError as exc:
             print(f"mpsfloe: error: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
-        try:
-            case, _ = _build(case, lambda c: find_paddle_height(c, out, say=lambda line: print(line, flush=True),
-                                                                progress=not args.quiet))
-        except RunInterrupted as exc:
-            print(f"mpsfloe: the calibration of the wave target was stopped ({signal.Signals(exc.signum).name}); "
-                  "run the same command again to start it afresh", file=sys.stderr)
-            return 128 + exc.signum
-        except RunError as exc:
-            print(f"mpsfloe: a calibration run of the wave target failed: {exc}", file=sys.stderr)
-            return EXIT_RUN_FAILED
+        found, status = _calibrated(case, lambda c: find_paddle_height(c, out, say=_say_now, progress=not args.quiet))
+        if status is not None:
+            return status
+        case = found[0]
         sim = _build(case, lambda c: Simulation(c, out))
         counts = sim.particles.counts_by_kind()
         print(f"{case.case.name}: {sim.particles.count} particles "
@@ -260,13 +258,36 @@ def cmd_run(args) -> int:
           f"({summary['ms_per_step']:.1f} ms/step, {summary['particle_steps_per_s']:.3g} particle-steps/s); "
           f"outputs in {out}", flush=True)
     target = report_target(out)
-    if target is not None:
+    if target is not None and not target["passed"]:
+        print(f"wave target: the run ended before the wave passed x = {target['target_x_m']:g} m (about "
+              f"{target['measured_until_s']:.2f} s); nothing to compare with the {target['asked_m']:g} m asked yet",
+              flush=True)
+    elif target is not None:
         print(f"wave target: {target['measured_m']:.4f} m measured at x = {target['target_x_m']:g} m, "
               f"{100 * target['ratio']:.0f} % of the {target['asked_m']:g} m asked (paddle height "
               f"{target['paddle_height_m']:.4f} m, {target['method']})", flush=True)
     if not args.no_report:
         return _report(out, animation=True)
     return 0
+
+
+def _say_now(line: str) -> None:
+    print(line, flush=True)
+
+
+def _calibrated(case, calibrate):
+    """(calibrate(case), None), or (None, the exit status) when a calibration run of the
+    wave target (mpsfloe.wave_target) was stopped or failed; bad input raises CaseError."""
+    from mpsfloe.errors import RunError, RunInterrupted
+    try:
+        return _build(case, calibrate), None
+    except RunInterrupted as exc:
+        print(f"mpsfloe: the calibration of the wave target was stopped ({signal.Signals(exc.signum).name}); "
+              "run the same command again to start it afresh", file=sys.stderr)
+        return None, 128 + exc.signum
+    except RunError as exc:
+        print(f"mpsfloe: a calibration run of the wave target failed: {exc}", file=sys.stderr)
+        return None, EXIT_RUN_FAILED
 
 
 def _with_found_paddle_height(fresh: dict, stored: dict) -> dict:

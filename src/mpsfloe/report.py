@@ -235,7 +235,10 @@ def write_html(run_dir: Path, case: dict, summary: dict, results: list[FloeResul
     if case.get("wavemaker"):
         params.append(("wavemaker", (summary.get("paddle") or {}).get("motion", "")))
         target = summary.get("wave_target")
-        if target:
+        if target and not target.get("passed", True):
+            params.append(("wave target", f"{target['asked_m']:g} m asked at x = {target['target_x_m']:g} m; "
+                                          "the run ended before the wave passed there"))
+        elif target:
             params.append(("wave target", f"{target['asked_m']:g} m asked at x = {target['target_x_m']:g} m; "
                                           f"{target['measured_m']:.4f} m measured there ({100 * target['ratio']:.0f} %) "
                                           f"with the paddle driven for {target['paddle_height_m']:.4f} m "

@@ -287,11 +287,48 @@ def find_paddle_height(case: Case, run_dir: Path, say=print, progress: bool = Fa
     return case.model_copy(update={"wavemaker": w.model_copy(update={"paddle_height_m": paddle})}), record
 
 
+def shared_paddle_heights(members: list, case_arg: str, say=print) -> list:
+    """An ensemble's or sweep's members (ensemble.plan.Member) with one paddle height per
+    grid point: found once, for the point's first member, in the point's directory
+    (wave_target.json there, reused when the command is run again), and given to every
+    member of the point as wavemaker.paddle_height_m, so that the members differ only in
+    their perturbation. Members without a wave target come back as they are."""
+    import dataclasses
+    from mpsfloe.config import load_case, run_setup
+    found: dict[int, float] = {}
+    out = []
+    for m in members:
+        case, _ = load_case(case_arg, m.overrides)
+        w = case.wavemaker
+        if w is None or w.target_x_m is None or w.paddle_height_m is not None:
+            out.append(m)
+            continue
+        if m.point not in found:
+            point_dir = Path(m.run_dir).parent
+            try:
+                old = json.loads((point_dir / "wave_target.json").read_text())
+                same = (old["target_x_m"], old["target_height_m"], old["method"]) == (
+                    w.target_x_m, w.height_m, w.target_method)
+            except (OSError, ValueError, KeyError):
+                same = False
+            if same:
+                found[m.point] = old["paddle_height_m"]
+                say(f"wave target: grid point {m.point}: the paddle height found before, "
+                    f"{found[m.point]:.4f} m ({point_dir / 'wave_target.json'})")
+            else:
+                _, record = find_paddle_height(case, point_dir, say=say)
+                found[m.point] = record["paddle_height_m"]
+        sets = [*m.overrides, f"wavemaker.paddle_height_m={found[m.point]!r}"]
+        case, _ = load_case(case_arg, sets)
+        out.append(dataclasses.replace(m, overrides=sets, setup=run_setup(case.model_dump(mode="json"))))
+    return out
+
+
 def report_target(run_dir: Path) -> dict | None:
     """After a run with a target: the height its target gauge measured (over the window
     the calibration measured, wave_target.json's measure_until_s), beside the asked one
-    and the paddle's; added to summary.json as `wave_target` and returned. None without
-    a target."""
+    and the paddle's, and whether the run lasted until the wave had passed (`passed`);
+    added to summary.json as `wave_target` and returned. None without a target."""
     from mpsfloe.output.files import atomic_write_json
     run_dir = Path(run_dir)
     case = json.loads((run_dir / "case.json").read_text())
@@ -308,6 +345,7 @@ def report_target(run_dir: Path) -> dict | None:
     out["ratio"] = out["measured_m"] / out["asked_m"]
     summary_path = run_dir / "summary.json"
     summary = json.loads(summary_path.read_text())
+    out["passed"] = until is None or summary.get("simulated_time_s", 0.0) >= until - CREST_MARGIN_S
     summary["wave_target"] = out
     atomic_write_json(summary_path, summary)
     return out
