@@ -29,6 +29,9 @@ so its total stroke is the integral of c eta / (h + eta) over the wave.
       U(omega) = G(omega) eta(omega),  G = omega / F(k h),  G(0) = sqrt(g / h)          (L1)
   for every Fourier component of eta, each with its own k from the dispersion relation;
   G tends to sqrt(g / h) = c / h as kh -> 0, the linearised Goring law (G1).
+* a target elevation record at the paddle (wave = "elevation") through (L1) at every
+  frequency; a linear focused group to feed it (focused_group, eq. F1: equal amplitudes
+  over a band of frequencies, in phase at a chosen distance and time).
 * second-order regular waves (wavemaker.order = 2; Madsen 1971): the first-order piston
   xi_1 = (S/2) sin(omega t) also sends out a *free* second harmonic, which travels at its
   own speed and beats with the wave's bound one along the tank. Adding
