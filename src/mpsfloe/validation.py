@@ -651,20 +651,18 @@ FLUME_GAUGES = ("A", "B", "C", "D")
 
 def run_flume(run_dir: Path, height_m: float = 0.045, period_s: float = 1.0, end_time_s: float = 8.0,
               overrides=()) -> dict:
-    """Regular waves (by default kh = 1.04 in the solitary_wave tank's 0.2 m, H a third of
-    Miche's limit) in that tank lengthened to 4.7 m with a beach (a damping zone) over its
-    last 1.5 m: gauges A at 1 m (0.7 m from the paddle), B a quarter wavelength further,
-    C at 2 m and D at 2.5 m; flume_harmonics of the record."""
+    """Regular waves (by default kh = 1.04 in 0.2 m, H a third of Miche's limit) in the
+    wave_flume case (the solitary_wave tank lengthened to 4.7 m, with a beach over its last
+    1.5 m): gauges A at 1 m (0.7 m from the paddle), B a quarter wavelength further (moved
+    with the period), C at 2 m and D at 2.5 m; flume_harmonics of the record."""
     from mpsfloe import waves
-    case, _ = load_case("solitary_wave")
+    case, _ = load_case("wave_flume")
     k = waves.linear_wavenumber(period_s, case.wavemaker.depth_m)
     x = dict(zip(FLUME_GAUGES, (1.0, 1.0 + 0.5 * math.pi / k, 2.0, 2.5)))
-    run_case("solitary_wave", run_dir, [
-        "domain.x_max_m=4.7", "fluid_regions.0.x_max_m=4.7", "solids.0.x_max_m=4.7", 'wavemaker.wave="regular"',
+    run_case("wave_flume", run_dir, [
         f"wavemaker.height_m={height_m}", f"wavemaker.period_s={period_s}", f"time.end_time_s={end_time_s}",
-        "output.vtu=false", "output.gauge_interval_s=0.01",
-        "gauges=[" + ", ".join(f"{{name = '{n}', x_m = {v:.4f}}}" for n, v in x.items()) + "]",
-        "damping_zones=[{x_start_m = 3.2, x_end_m = 4.7}]", *overrides])
+        "output.vtu=false",
+        "gauges=[" + ", ".join(f"{{name = '{n}', x_m = {v:.4f}}}" for n, v in x.items()) + "]", *overrides])
     return flume_harmonics(run_dir, height_m, period_s)
 
 
