@@ -368,13 +368,15 @@ def test_a_wave_target_outside_the_tank_exits_2_with_one_line(tmp_path):
 
 
 def test_mpsfloe_check_describes_the_wave_target_and_its_breaking():
-    """`mpsfloe check` says the depths, the shoaling estimate and how the height will be
-    found, and warns when the asked height breaks where it is asked for (0.78 h)."""
+    """`mpsfloe check` says the paddle's motion, the depths, the shoaling estimate and how
+    the height will be found, and warns when the asked height breaks where it is asked
+    for (0.78 h)."""
     import subprocess
     import sys
     r = subprocess.run([sys.executable, "-m", "mpsfloe", "check", "tank_spilling", "--set", "wavemaker.target_x_m=3.0",
                         "--set", "wavemaker.height_m=0.15"], capture_output=True, text=True)
     assert r.returncode == 0 and "still depth 0.250 m" in r.stdout and "calibration runs" in r.stdout
+    assert "wavemaker: single cnoidal wave H = 0.15 m, T = 1 s" in r.stdout      # the paddle's motion
     assert "breaking limit at the target" not in r.stderr
     r = subprocess.run([sys.executable, "-m", "mpsfloe", "check", "tank_spilling", "--set", "wavemaker.target_x_m=3.0",
                         "--set", "wavemaker.height_m=0.21"], capture_output=True, text=True)

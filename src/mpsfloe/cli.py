@@ -100,7 +100,7 @@ def cmd_check(args) -> int:
     from mpsfloe.model import Model
     case = _load(args.case, args.set)
     geo = _build(case, build_geometry)
-    _, _, notes = _build(case, lambda c: place_boundaries(geo, c, c.fluid.gravity_m_s2, Model.from_case(c).n0_nd))
+    paddle, _, notes = _build(case, lambda c: place_boundaries(geo, c, c.fluid.gravity_m_s2, Model.from_case(c).n0_nd))
     geo.warnings.extend(notes)
     _build(case, lambda c: place_bodies(geo, c))
     for w in geo.warnings:
@@ -108,6 +108,8 @@ def cmd_check(args) -> int:
     counts = geo.particles.counts_by_kind()
     print(f"{case.case.name}: {geo.particles.count} particles " +
           ", ".join(f"{k} {v}" for k, v in counts.items()))
+    if paddle is not None:
+        print(f"wavemaker: {paddle.motion.description}")
     from mpsfloe.state import FLUID
     from mpsfloe.wave_target import describe_target
     target, breaks = _build(case, lambda c: describe_target(c, geo.particles.pos_m[geo.particles.kind == FLUID]))
