@@ -515,26 +515,29 @@ def test_elevation_wave_from_a_case_file(tmp_path):
 
 
 def test_focused_group_focuses_by_linear_theory():
-    """eq. (F1): the group's components add up to A at the focus and time; linear
-    propagation of the paddle motion made from the group's elevation at the paddle
-    (wave = "elevation") rebuilds the focus, 1.5 m away, to 2 % of A at its time (a group
-    focused by the wrong dispersion would miss it by far more)."""
+    """eq. (F1): the group's components add up to A at the focus and time. The paddle
+    made from the group's record at the paddle (wave = "elevation", tapered ends) makes,
+    by linear propagation of its own motion, the focus that linear theory gives for that
+    record, to 1e-3 of A and at t_f (the taper itself moves the crest by about 1 %, so
+    the record's own propagation, not the untapered sum, is the reference)."""
     h, A, xf, tf = 0.2, 0.03, 1.5, 5.0
     t = np.arange(0.0, 8.0, 0.005)
     args = (A, 0.7, 1.3, 24, h, xf, tf)
     focus = waves.focused_group(t, xf, *args)
     assert focus.max() == pytest.approx(A, rel=1e-9) and t[focus.argmax()] == pytest.approx(tf, abs=0.005)
     late = t >= 1.0                                        # a still second, then the tapered group
-    record = np.where(late, 0.0, 0.0)
+    record = np.zeros_like(t)
     record[late] = waves.tapered(t[late], waves.focused_group(t[late], 0.0, *args), 1.0)
     assert record[late][0] == 0.0 and record[-1] == pytest.approx(0.0, abs=1e-9)
     motion = waves.elevation_paddle(t, record, h)
     assert motion.warning is None
-    grid = np.arange(0.0, 8.0, 0.002)
-    u = np.array([motion.velocity(x) for x in grid])
-    at_focus = waves.linear_elevation_at(xf, u, 0.002, h)
-    assert at_focus.max() == pytest.approx(A, rel=0.02)     # measured +1.1 % (the taper, the spline)
+    dt = 0.002
+    grid = np.arange(0.0, 8.0, dt)
+    at_focus = waves.linear_elevation_at(xf, np.array([motion.velocity(x) for x in grid]), dt, h)
+    expected = waves.linear_elevation_at(xf, waves.linear_paddle_velocity(np.interp(grid, t, record), dt, h), dt, h)
+    assert np.abs(at_focus - expected).max() < 1e-3 * A
     assert grid[at_focus.argmax()] == pytest.approx(tf, abs=0.01)
+    assert at_focus.max() > 0.9 * A                        # still a focus: the taper cut only the tails
 
 
 def test_an_ensemble_shares_one_paddle_height_per_grid_point(tmp_path, monkeypatch):

@@ -132,6 +132,15 @@ def breaking_height_m(case: Case, g_m_s2: float) -> float:
     return 0.99 * limit
 
 
+def _depth_at_target(case: Case, fluid_pos_m: np.ndarray) -> float:
+    """The still depth at wavemaker.target_x_m; ValueError where there is no water."""
+    w = case.wavemaker
+    depth = float(still_depth_m(fluid_pos_m, w.target_x_m, case.particles.spacing_m)[0])
+    if depth <= 0.0:
+        raise ValueError(f"wavemaker.target_x_m = {w.target_x_m:g} m lies where there is no water")
+    return depth
+
+
 def breaking_at_target(height_m: float, depth_target_m: float) -> str | None:
     """A warning when the asked height would break where it is asked for (McCowan's
     H/h = 0.78 there), else None."""
@@ -151,9 +160,7 @@ def describe_target(case: Case, fluid_pos_m: np.ndarray) -> tuple[str | None, st
     if w is None or w.target_x_m is None:
         return None, None
     g = case.fluid.gravity_m_s2
-    depth = float(still_depth_m(fluid_pos_m, w.target_x_m, case.particles.spacing_m)[0])
-    if depth <= 0.0:
-        raise ValueError(f"wavemaker.target_x_m = {w.target_x_m:g} m lies where there is no water")
+    depth = _depth_at_target(case, fluid_pos_m)
     ks = shoaling_coefficient(w.depth_m, depth, _wave_period(case), g)
     how = (f"given: {w.paddle_height_m:g} m" if w.paddle_height_m is not None else
            "by linear shoaling" if w.target_method == "shoaling" else
@@ -231,9 +238,7 @@ def find_paddle_height(case: Case, run_dir: Path, say=print, progress: bool = Fa
     d = case.particles.spacing_m
     geometry = build_geometry(case)
     fluid = geometry.particles.pos_m[geometry.particles.kind == FLUID]
-    depth_target = float(still_depth_m(fluid, w.target_x_m, d)[0])
-    if depth_target <= 0.0:
-        raise ValueError(f"wavemaker.target_x_m = {w.target_x_m:g} m lies where there is no water")
+    depth_target = _depth_at_target(case, fluid)
     period = _wave_period(case)
     regular = w.wave == "regular"
     ks = shoaling_coefficient(w.depth_m, depth_target, period, g)
@@ -258,7 +263,7 @@ def find_paddle_height(case: Case, run_dir: Path, say=print, progress: bool = Fa
             say(f"wave target: calibration run {n + 1} of at most {w.calibration_runs}: paddle height "
                 f"{paddle:.4f} m -> {measured:.4f} m at x = {w.target_x_m:g} m (asked {w.height_m:g} m)")
             if abs(measured / w.height_m - 1.0) <= w.calibration_tolerance or measured <= 0.0 or (
-                    paddle >= limit and measured < w.height_m) or n == w.calibration_runs - 1:
+                    paddle >= limit and measured < w.height_m):
                 break
             paddle = min(next_paddle_height(record["runs"], w.height_m), limit)
         best = min(record["runs"], key=lambda r: abs(r["measured_m"] / w.height_m - 1.0))

@@ -275,9 +275,13 @@ def linear_paddle(eta_at, duration_s: float, period_s: float, depth_m: float, g_
     dt = period_s / samples_per_period
     t = np.arange(0.0, duration_s + 2.0 * period_s + 0.5 * dt, dt)
     eta = np.array([eta_at(tt - period_s) if 0.0 <= tt - period_s <= duration_s else 0.0 for tt in t])
-    u = linear_paddle_velocity(eta, dt, depth_m, g_m_s2)
-    xi = np.concatenate([[0.0], np.cumsum(0.5 * (u[1:] + u[:-1]) * dt)])
-    return t, xi
+    return t, _displacement(linear_paddle_velocity(eta, dt, depth_m, g_m_s2), dt)
+
+
+def _displacement(velocity_m_s: np.ndarray, dt_s: float) -> np.ndarray:
+    """The paddle displacement from rest of a velocity record (trapezoidal rule)."""
+    u = velocity_m_s
+    return np.concatenate([[0.0], np.cumsum(0.5 * (u[1:] + u[:-1]) * dt_s)])
 
 
 def focused_group(t_s, distance_m: float, amplitude_m: float, f_min_hz: float, f_max_hz: float,
@@ -474,8 +478,7 @@ def elevation_paddle(time_s: np.ndarray, eta_m: np.ndarray, depth_m: float, g_m_
     dt = min(float(np.median(np.diff(t_in))), 0.005)
     t = np.arange(t_in[0] - lead, t_in[-1] + lead + 0.5 * dt, dt)
     eta = np.interp(t, t_in, eta_in, left=0.0, right=0.0)
-    u = linear_paddle_velocity(eta, dt, depth_m, g_m_s2)
-    xi = np.concatenate([[0.0], np.cumsum(0.5 * (u[1:] + u[:-1]) * dt)])
+    xi = _displacement(linear_paddle_velocity(eta, dt, depth_m, g_m_s2), dt)
     keep = t >= min(0.0, t_in[0])
     return PaddleMotion(t[keep], xi[keep] - xi[keep][0],
                         f"elevation record {source} (linear paddle theory, stroke {xi[-1]:.4f} m)",
@@ -544,14 +547,18 @@ class RegularMotion:
         w = self.omega_rad_s
         return 0.5 * self.stroke_m * r * math.sin(w * t) + self.second_m * r * r * math.sin(2.0 * w * t)
 
+    def _first_velocity(self, t_s: float, r: float, dr: float) -> float:
+        """d/dt of the first-order part (S/2) r(t) sin(omega t)."""
+        w = self.omega_rad_s
+        return 0.5 * self.stroke_m * (dr * math.sin(w * t_s) + r * w * math.cos(w * t_s))
+
     def velocity(self, t_s: float) -> float:
         if t_s <= 0:
             return 0.0
         r, dr = self._ramp(t_s)
         w = self.omega_rad_s
-        first = 0.5 * self.stroke_m * (dr * math.sin(w * t_s) + r * w * math.cos(w * t_s))
         second = self.second_m * r * (2.0 * dr * math.sin(2.0 * w * t_s) + 2.0 * r * w * math.cos(2.0 * w * t_s))
-        return first + second
+        return self._first_velocity(t_s, r, dr) + second
 
     @property
     def max_speed_m_s(self) -> float:
@@ -569,8 +576,7 @@ class RegularMotion:
             if t_s <= 0:
                 return 0.0
             r, dr = self._ramp(t_s)
-            first = 0.5 * self.stroke_m * (dr * math.sin(w * t_s) + r * w * math.cos(w * t_s)) / gain
-            return first + self.bound_m * r * r * math.cos(2.0 * w * t_s)
+            return self._first_velocity(t_s, r, dr) / gain + self.bound_m * r * r * math.cos(2.0 * w * t_s)
         return eta
 
 
