@@ -16,10 +16,12 @@ from mpsfloe.report import make_report
 from mpsfloe.output.series import read_csv
 from mpsfloe.validation import crest_heights, run_case
 
-# the paper's particle counts (docs/seed_paper.md): (total range, fluid range)
-PAPER_COUNTS = {"channel_current": ((20000, 20000), (16000, 16000)),
-                "tank_spilling": ((15700, 17800), (12600, 14700)),
-                "tank_plunging": ((15700, 17800), (12600, 14700))}
+# the paper's particle counts (docs/seed_paper.md): (total range, fluid range, wall count),
+# and how near to them each case is built: the wave tank was revisited to within 10 %
+# (issue 14); the channel is within 25 % (its walls are 2,790 against the paper's 3,600)
+PAPER_COUNTS = {"channel_current": ((20000, 20000), (16000, 16000), None, 0.25),
+                "tank_spilling": ((15700, 17800), (12600, 14700), 2700, 0.10),
+                "tank_plunging": ((15700, 17800), (12600, 14700), 2700, 0.10)}
 
 
 @pytest.mark.parametrize("name", sorted(PAPER_COUNTS))
@@ -29,9 +31,12 @@ def test_paper_cases_build_the_paper_particle_counts(name):
     place_boundaries(geo, case, case.fluid.gravity_m_s2, Model.from_case(case).n0_nd)
     place_bodies(geo, case)
     counts = geo.particles.counts_by_kind()
-    (t_lo, t_hi), (f_lo, f_hi) = PAPER_COUNTS[name]
-    assert 0.75 * t_lo <= geo.particles.count <= 1.25 * t_hi
-    assert 0.75 * f_lo <= counts["fluid"] <= 1.25 * f_hi
+    (t_lo, t_hi), (f_lo, f_hi), walls, tol = PAPER_COUNTS[name]
+    assert (1 - tol) * t_lo <= geo.particles.count <= (1 + tol) * t_hi
+    assert (1 - tol) * f_lo <= counts["fluid"] <= (1 + tol) * f_hi
+    if walls is not None:   # the fixed walls with their dummy rows; the paddle moves
+        fixed = counts["wall"] + counts["dummy"] + counts.get("thin_wall", 0)
+        assert (1 - tol) * walls <= fixed <= (1 + tol) * walls
     assert counts["body"] > 0 and case.particles.spacing_m == 0.01
     assert sum(b.count for b in case.bodies) == 6
 

@@ -562,3 +562,34 @@ def test_an_ensemble_shares_one_paddle_height_per_grid_point(tmp_path, monkeypat
     assert 2 <= calibrated <= 2 * 3
     again = shared_paddle_heights(members, "solitary_wave", say=lambda line: None)
     assert len(_StubRun.runs) == calibrated and [m.overrides for m in again] == [m.overrides for m in shared]
+
+
+def test_kinematic_breaking_of_a_crest_on_a_lattice():
+    """crest_kinematics finds a solitary crest on a particle lattice (its top, its still
+    depth on a sloping bed) and compares the water's speed with the crest's speed
+    sqrt(g (h + H)): the long-wave velocity c eta / (h + eta) stays below it; the same crest
+    with its water at 1.1 c breaks."""
+    from mpsfloe.validation import crest_kinematics
+    d, h, H, x_c, g = 0.01, 0.3, 0.12, 1.5, 9.81
+    c = math.sqrt(g * (h + H))
+
+    def bed(x):
+        return np.where(x < 1.0, 0.0, 0.05 * (x - 1.0))
+
+    kappa = math.sqrt(3 * H / (4 * h ** 3))
+    x = np.arange(0.5 * d, 3.0, d)
+    eta = H / np.cosh(kappa * (x - x_c)) ** 2
+    columns = [(xi, yj) for xi, e, b in zip(x, eta, bed(x))
+               for yj in np.arange(0.5 * d, h + e - 0.5 * d + 1e-9, d) if yj > b]
+    pos = np.array(columns)
+    eta_at = H / np.cosh(kappa * (pos[:, 0] - x_c)) ** 2
+    depth_at = h - bed(pos[:, 0])
+    vel = np.zeros_like(pos)
+    vel[:, 0] = c * eta_at / (depth_at + eta_at)
+    row = crest_kinematics(pos, vel, 0.2, 2.8, h, bed, d, g)
+    assert abs(row["x_m"] - x_c) <= d and H - d - 1e-9 <= row["eta_m"] <= H + 1e-9   # the lattice's top
+    assert row["depth_m"] == pytest.approx(h - 0.05 * (row["x_m"] - 1.0), abs=1e-9)
+    assert row["ratio"] == pytest.approx(H / (h - 0.025 + H) * c / row["c_m_s"], rel=0.05)
+    assert row["ratio"] < 1.0
+    vel[:, 0] *= 1.1 * (row["c_m_s"] / row["u_m_s"])
+    assert crest_kinematics(pos, vel, 0.2, 2.8, h, bed, d, g)["ratio"] == pytest.approx(1.1)

@@ -18,7 +18,7 @@ import numpy as np
 from mpsfloe.config import load_case
 from mpsfloe.output.series import read_csv
 from mpsfloe.simulation import Simulation
-from mpsfloe.state import FLUID, THIN_WALL, WALL
+from mpsfloe.state import FLUID, PADDLE, THIN_WALL, WALL
 
 
 REFERENCE_DIR = Path(__file__).parent / "data"
@@ -533,6 +533,72 @@ def crest_heights(run_dir: Path) -> dict[str, dict]:
         out[name] = {"x_m": float(g["x_m"][sel][0]), "crest_m": float(eta[k]),
                      "time_s": float(np.sum(w * t[lo:hi + 1]) / np.sum(w))}
     return out
+
+
+def crest_kinematics(pos_m: np.ndarray, vel_m_s: np.ndarray, x_from_m: float, x_to_m: float,
+                     still_y_m: float, bed_y_m, spacing_m: float, g_m_s2: float = 9.81) -> dict:
+    """The crest of one snapshot's fluid between x_from_m and x_to_m, and the kinematic
+    breaking ratio there.
+
+    The crest is the top of the highest fluid particle (y + d/2) in the window, at the
+    mean x of the particles within d/2 of that height (a crest is flat to one spacing
+    over a width that grows as sqrt(d / H), and this takes its middle); eta_c its height
+    above still_y_m; h the still depth below it (still_y_m - bed_y_m(x_c)). u_c is
+    the largest horizontal speed of the fluid within one still depth behind or ahead of
+    the crest and above still water; c = sqrt(g (h + eta_c)), the crest speed of a long
+    wave of that height (Boussinesq's solitary-wave celerity). A crest breaks when its
+    water outruns it, u_c >= c (the kinematic breaking criterion)."""
+    x, y, u = pos_m[:, 0], pos_m[:, 1], vel_m_s[:, 0]
+    window = (x > x_from_m) & (x < x_to_m)
+    if not window.any():
+        return {"x_m": np.nan, "eta_m": np.nan, "depth_m": np.nan, "u_m_s": np.nan, "c_m_s": np.nan, "ratio": np.nan}
+    top = float(y[window].max())
+    x_c = float(x[window & (y > top - 0.5 * spacing_m)].mean())
+    eta_c = top + 0.5 * spacing_m - still_y_m
+    h = float(still_y_m - bed_y_m(x_c))
+    near = window & (np.abs(x - x_c) <= h) & (y > still_y_m)
+    u_c = float(u[near].max()) if near.any() else 0.0
+    c = math.sqrt(g_m_s2 * max(h + eta_c, 0.0))
+    return {"x_m": x_c, "eta_m": eta_c, "depth_m": h, "u_m_s": u_c, "c_m_s": c, "ratio": u_c / c if c > 0 else np.nan}
+
+
+def breaking_onset(run_dir: Path, x_to_m: float, t_to_s: float) -> dict:
+    """Where and when a run's wave first breaks, from its snapshots (crest_kinematics at
+    each up to t_to_s, the window from the paddle's face to x_to_m). The still level and
+    the bed come from the first snapshot: the top and bottom of the fluid in each column
+    of width d. Returns the crest track (time, x, eta, u/c per snapshot) and the first
+    snapshot where u_c >= c (None: it did not break before x_to_m)."""
+    import meshio
+
+    from mpsfloe.report import snapshots
+    run_dir = Path(run_dir)
+    case = json.loads((run_dir / "case.json").read_text())
+    d, g = case["particles"]["spacing_m"], case["fluid"]["gravity_m_s2"]
+    frames = [(t, f) for t, f in snapshots(run_dir) if t <= t_to_s]
+    first = meshio.read(frames[0][1])
+    fluid0 = (first.point_data["kind"] == FLUID) & (first.point_data["body"] < 0)
+    p0 = first.points[fluid0, :2]
+    still_y = float(p0[:, 1].max() + 0.5 * d)
+    columns = np.floor(p0[:, 0] / d).astype(np.int64)
+    lo = columns.min()
+    bed = np.full(columns.max() - lo + 1, np.nan)
+    np.fmin.at(bed, columns - lo, p0[:, 1] - 0.5 * d)
+
+    def bed_y_m(x):
+        return bed[int(np.clip(math.floor(x / d) - lo, 0, bed.size - 1))]
+
+    track = []
+    for t, f in frames[1:]:
+        m = meshio.read(f)
+        kind = m.point_data["kind"]
+        fluid = (kind == FLUID) & (m.point_data["body"] < 0)
+        paddle = kind == PADDLE
+        face = float(m.points[paddle, 0].max()) if paddle.any() else -np.inf
+        row = crest_kinematics(m.points[fluid, :2], m.point_data["velocity"][fluid], face + 2 * d, x_to_m,
+                               still_y, bed_y_m, d, g)
+        track.append({"time_s": t, **row})
+    onset = next((r for r in track if r["ratio"] >= 1.0), None)
+    return {"still_level_m": still_y, "track": track, "onset": onset}
 
 
 def run_short_crest(run_dir: Path, theory: str, height_m: float = 0.03, period_s: float = 0.6,
