@@ -161,9 +161,12 @@ def _check_seed_case_physics(name, summary, run_dir):
       height within one spacing d, the resolution at which a particle method knows its
       waterline, and it stays afloat (never sinks by a floe thickness).
     - The wave cases: the crest reaches the gauges in the order of their distance from the
-      paddle, and the first gauge sees a crest no higher than the requested H0 (breaking
-      only takes height away) and at least 0.3 H0 (docs/results.md: breaking in front of the
-      paddle costs 27-55 % of it, to be removed by the linear wavemaker).
+      paddle (those it reaches before the run ends: at least three, the nearest first), and
+      the first gauge sees a crest of at least 0.3 H0 (Goring's law made 45 %
+      of it in the spilling case at d = 1 cm) and no higher than the highest crest the
+      depth there can carry, 0.78 h (McCowan's limit): the linear paddle's crest in the
+      spilling case stands above H0, as a steep wave's crest stands above the linear one
+      (121 % at d = 1 cm, docs/results.md), but no paddle law may make more than that.
     """
     d = summary["spacing_m"]
     parts = summary["particles"]
@@ -181,6 +184,9 @@ def _check_seed_case_physics(name, summary, run_dir):
         return
     H0 = case["wavemaker"]["height_m"]
     crests = sorted(crest_heights(run_dir).values(), key=lambda c: c["x_m"])
-    assert 0.3 * H0 <= crests[0]["crest_m"] <= H0, crests[0]
-    times = [c["time_s"] for c in crests]
+    assert 0.3 * H0 <= crests[0]["crest_m"] <= 0.78 * case["wavemaker"]["depth_m"], crests[0]
+    arrived = [c for c in crests if c["crest_m"] >= 0.3 * H0]   # gauges the crest reached in the run
+    assert len(arrived) >= 3, crests
+    assert arrived == crests[:len(arrived)], crests
+    times = [c["time_s"] for c in arrived]
     assert times == sorted(times), crests

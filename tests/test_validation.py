@@ -4,7 +4,8 @@ import json
 import numpy as np
 import pytest
 
-from mpsfloe.validation import front_errors, release_offset, run_dam_break, run_hydrostatic, run_short_crest
+from mpsfloe.validation import (front_errors, release_offset, run_dam_break, run_hydrostatic, run_short_crest,
+                                run_sloshing)
 
 pytestmark = pytest.mark.slow    # whole-case simulations: `make test-fast` leaves them out
 
@@ -216,3 +217,16 @@ def test_linear_paddle_theory_delivers_a_short_crest(tmp_path):
     g1 = r["gauges"]["G1"]
     assert g1["crest_m"] >= 0.75 * 0.03, g1
     assert abs(g1["crest_m"] / g1["linear_m"] - 1.0) < 0.25, g1
+
+
+def test_sloshing_mode_has_linear_theorys_period_and_never_grows(tmp_path):
+    """The built-in sloshing box (L = 0.6 m, h = 0.2 m, kh = 1.05, a = 2 cm) at d = 1 cm
+    for five periods: the first mode's frequency within 3 % of linear theory's
+    omega^2 = g k tanh(k h) (measured +1.4 %), and its amplitude, period by period, never
+    above where it started: the scheme may damp the mode, it must not feed it. Its decay
+    (sigma = 0.40 /s over 8 s, about the flume's) is reported in docs/validation.md."""
+    r = run_sloshing(tmp_path / "slosh", 0.01, 5.0)
+    assert abs(r["omega_rel_error"]) < 0.03, r
+    assert r["initial_amplitude_m"] == pytest.approx(0.02, abs=0.005)
+    assert max(r["period_amplitudes_m"]) < r["initial_amplitude_m"], r
+    assert r["sigma_1_s"] > 0.0, r

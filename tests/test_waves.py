@@ -308,6 +308,38 @@ def test_flume_harmonics_of_a_synthetic_record(tmp_path):
         assert 0.6 * 0.88 - 1e-3 <= g["first"] <= 0.6 * 1.12 + 1e-3   # incident +- reflected
 
 
+
+def test_sloshing_decay_of_a_synthetic_record(tmp_path):
+    """validation.sloshing_decay on gauge records made by hand: the first standing mode
+    a0 exp(-sigma t) cos(omega t) of a 0.6 m box, 0.2 m deep, with a second mode and a
+    drift of the mean level beside it (both even: the left-minus-right amplitude cancels
+    them), seen 3 cm from each wall: a0, sigma and omega come back to 1e-4, and linear
+    theory's omega and the box's depth are found from the case."""
+    import csv
+    import json
+    from mpsfloe.validation import sloshing_decay
+    L, h, a0, sigma, omega = 0.6, 0.2, 0.02, 0.3, 6.4
+    k = math.pi / L
+    case = {"particles": {"spacing_m": 0.01}, "mps": {"scheme": "standard"},
+            "solids": [{"type": "tank", "x_min_m": 0.0, "x_max_m": L}],
+            "fluid_regions": [{"vertices_m": [[0, 0], [L, 0], [L, h], [0, h]]}]}
+    (tmp_path / "case.json").write_text(json.dumps(case))
+    t = np.arange(0.0, 8.0, 0.005)
+    with open(tmp_path / "gauges.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["time_s", "gauge", "x_m", "surface_m"])
+        for tt in t:
+            for name, xx in (("left", 0.03), ("middle", 0.3), ("right", 0.57)):
+                y = (h + 0.001 * tt + a0 * math.exp(-sigma * tt) * math.cos(omega * tt) * math.cos(k * xx)
+                     + 0.004 * math.cos(9.0 * tt) * math.cos(2 * k * xx))
+                w.writerow([f"{tt:.3f}", name, xx, y])
+    r = sloshing_decay(tmp_path)
+    assert r["depth_m"] == pytest.approx(h) and r["kh"] == pytest.approx(k * h)
+    assert r["omega_linear_rad_s"] == pytest.approx(math.sqrt(9.81 * k * math.tanh(k * h)))
+    assert r["fit_amplitude_m"] == pytest.approx(a0, abs=1e-4)
+    assert r["sigma_1_s"] == pytest.approx(sigma, abs=1e-4) and r["omega_rad_s"] == pytest.approx(omega, abs=1e-4)
+    assert r["period_amplitudes_m"][0] < a0 and r["period_amplitudes_m"][-1] < 0.2 * a0
+
 # ----------------------------------------------------------------- the wave target
 
 def test_shoaling_coefficient_limits_and_its_textbook_minimum():

@@ -302,13 +302,31 @@ def focused_group_table(res: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def sloshing_table(res: dict) -> str:
+    """The sloshing box's first mode per scheme and spacing (validation.run_sloshing)."""
+    runs = res.get("sloshing")
+    if not runs:
+        return "(not measured yet: run `mpsfloe validate --only sloshing`)\n"
+    first = next(iter(runs.values()))
+    lines = [f"L = {first['length_m']:g} m, h = {first['depth_m']:g} m (kh = {first['kh']:.2f}), a = "
+             f"{100 * first['initial_amplitude_m']:.1f} cm at rest, over 8 s; linear theory's omega = "
+             f"{first['omega_linear_rad_s']:.3f} rad/s:", "",
+             "| run | omega against linear theory | fitted a0 | sigma | amplitude kept a period | "
+             "as a progressive wave's decay sigma / c_g |", "|---|---|---|---|---|---|"]
+    for label, r in runs.items():
+        lines.append(f"| {label} | {pct(r['omega_rel_error'])} | {100 * r['fit_amplitude_m']:.2f} cm | "
+                     f"{r['sigma_1_s']:.2f} /s | {r['decay_per_period']:.2f} | {r['spatial_decay_1_m']:.2f} /m |")
+    return "\n".join(lines) + "\n"
+
+
 TARGETS = {"validation": (ROOT / "README.md", readme_validation),
            "measured": (ROOT / "docs" / "validation.md", validation_measured),
            "still_water": (ROOT / "docs" / "validation.md", still_water_table),
            "paddle_theory": (ROOT / "docs" / "validation.md", paddle_theory_table),
            "paddle_absorption": (ROOT / "docs" / "validation.md", paddle_absorption_table),
            "flume": (ROOT / "docs" / "validation.md", flume_table),
-           "focused_group": (ROOT / "docs" / "validation.md", focused_group_table)}
+           "focused_group": (ROOT / "docs" / "validation.md", focused_group_table),
+           "sloshing": (ROOT / "docs" / "validation.md", sloshing_table)}
 
 
 def render(path: Path, res: dict) -> str:

@@ -52,7 +52,7 @@ def _parser() -> argparse.ArgumentParser:
     val = sub.add_parser("validate", help="run the validation cases and write plots and results.json")
     val.add_argument("--out", type=Path, default=Path("docs/img"), help="folder for the plots (default docs/img)")
     val.add_argument("--only", action="append", choices=["hydrostatic", "still_water", "plate", "impact", "dam_break",
-                                                       "channel", "waves", "focused_group"],
+                                                       "channel", "waves", "focused_group", "sloshing"],
                      help="run only these validations (repeatable); results.json keeps the others")
     for name, what in (("ensemble", "N runs of a case that differ in their seed, on Dask"),
                        ("sweep", "an ensemble at every point of a grid of case keys, on Dask")):
@@ -315,7 +315,8 @@ def _report(run_dir: Path, animation: bool) -> int:
         print(f"  floe {m['body']}: {m['mode']:13s} peak {m['peak_angle_deg']:+6.0f} deg, {sub}, "
               f"net dx {m['net_dx_m']:+.3f} m")
     c = result["contact"]
-    print(f"  closest approach in the snapshots: floe-floe {c['floe_floe_d']:.2f} d, floe-wall {c['floe_wall_d']:.2f} d")
+    if result["modes"]:    # a case without floating bodies has no approach to report
+        print(f"  closest approach in the snapshots: floe-floe {c['floe_floe_d']:.2f} d, floe-wall {c['floe_wall_d']:.2f} d")
     print(f"report: {result['report']}")
     return 0
 

@@ -246,9 +246,10 @@ def write_html(run_dir: Path, case: dict, summary: dict, results: list[FloeResul
     if case.get("inflow"):
         params.append(("inflow", f"{case['inflow'].get('velocity_m_s') or 'profile'} m/s over "
                                  f"{case['inflow']['depth_m']:g} m"))
-    params.append(("closest approach (snapshots)",
-                   f"floe-floe {contact['floe_floe_d']:.2f} d, floe-wall {contact['floe_wall_d']:.2f} d "
-                   "(particles 1 d apart in contact; much less means bodies interpenetrate)"))
+    if case.get("bodies"):
+        params.append(("closest approach (snapshots)",
+                       f"floe-floe {contact['floe_floe_d']:.2f} d, floe-wall {contact['floe_wall_d']:.2f} d "
+                       "(particles 1 d apart in contact; much less means bodies interpenetrate)"))
     if st is not None:
         params.append(("structure", f"'{st.name}': x {st.x_min_m:g}-{st.x_max_m:g} m, underside "
                                     f"{st.underside_m:g} m, top {st.top_m:g} m"))

@@ -762,6 +762,87 @@ def flume_harmonics(run_dir: Path, height_m: float, period_s: float, periods: in
     return out
 
 
+def run_sloshing(run_dir: Path, spacing_m: float = 0.01, end_time_s: float = 8.0, overrides=()) -> dict:
+    """The built-in `sloshing` box (its first standing mode let go from rest) run into
+    run_dir without snapshots; sloshing_decay of its gauges."""
+    run_case("sloshing", run_dir, [f"particles.spacing_m={spacing_m}", f"time.end_time_s={end_time_s}",
+                                   "output.vtu=false", *overrides])
+    return sloshing_decay(run_dir)
+
+
+def sloshing_amplitude(run_dir: Path) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """The first standing mode's amplitude a(t) = (eta_left - eta_right) / (2 cos(k x_left))
+    of a sloshing run, from its gauges `left` and `right` (placed symmetrically: the
+    difference cancels the even modes and the mean level), k = pi / L; with the tank's
+    inner length L and the still depth h (the water's area over L)."""
+    case = json.loads((Path(run_dir) / "case.json").read_text())
+    tank = next(s for s in case["solids"] if s["type"] == "tank")
+    length = tank["x_max_m"] - tank["x_min_m"]
+    xs, ys = np.array(case["fluid_regions"][0]["vertices_m"], float).T
+    depth = 0.5 * abs(np.dot(xs, np.roll(ys, 1)) - np.dot(ys, np.roll(xs, 1))) / length
+    g = read_csv(Path(run_dir) / "gauges.csv")
+    left, right = (g["gauge"] == "left"), (g["gauge"] == "right")
+    x_left = float(g["x_m"][left][0]) - tank["x_min_m"]
+    amp = (g["surface_m"][left] - g["surface_m"][right]) / (2.0 * math.cos(math.pi / length * x_left))
+    return g["time_s"][left], amp, length, float(depth)
+
+
+def sloshing_decay(run_dir: Path, gravity_m_s2: float = 9.81) -> dict:
+    """The first standing mode of a sloshing run (sloshing_amplitude) fitted with
+    a0 exp(-sigma t) cos(omega t + phi); beside it linear theory, omega^2 = g k tanh(k h),
+    the decay per period exp(-sigma T), the equivalent spatial decay of a progressive wave
+    of that kh, sigma / c_g, and each whole period's first-harmonic amplitude."""
+    from scipy.optimize import curve_fit
+    case = json.loads((Path(run_dir) / "case.json").read_text())
+    t, amp, length, depth = sloshing_amplitude(run_dir)
+    k = math.pi / length
+    omega_lin = math.sqrt(gravity_m_s2 * k * math.tanh(k * depth))
+
+    def mode(t, a0, sigma, omega, phi):
+        return a0 * np.exp(-sigma * t) * np.cos(omega * t + phi)
+
+    (a0, sigma, omega, phi), _ = curve_fit(mode, t, amp, p0=[amp[0], 0.0, omega_lin, 0.0])
+    period = 2.0 * math.pi / omega_lin
+    per_period = []
+    for i in range(int(t[-1] / period + 1e-9)):
+        sel = (t >= i * period - 1e-9) & (t <= (i + 1) * period + 1e-9)
+        z = 2.0 * np.trapezoid(amp[sel] * np.exp(-1j * omega_lin * t[sel]), t[sel]) / (t[sel][-1] - t[sel][0])
+        per_period.append(float(abs(z)))
+    group = omega_lin / k * 0.5 * (1.0 + 2.0 * k * depth / math.sinh(2.0 * k * depth))
+    return {"spacing_m": case["particles"]["spacing_m"], "scheme": case["mps"]["scheme"],
+            "length_m": length, "depth_m": depth, "kh": float(k * depth),
+            "initial_amplitude_m": float(amp[0]), "fit_amplitude_m": float(abs(a0)),
+            "omega_rad_s": float(omega), "omega_linear_rad_s": omega_lin,
+            "omega_rel_error": float(omega / omega_lin - 1.0), "sigma_1_s": float(sigma),
+            "decay_per_period": float(math.exp(-sigma * period)), "spatial_decay_1_m": float(sigma / group),
+            "fit_rms_m": float(np.sqrt(np.mean((amp - mode(t, a0, sigma, omega, phi)) ** 2))),
+            "period_amplitudes_m": per_period}
+
+
+def plot_sloshing(runs: dict[str, Path], path: Path) -> None:
+    """The first mode's amplitude a(t) of each sloshing run, with its fitted decay
+    envelope +- a0 exp(-sigma t), beside linear theory's undamped mode."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    for label, run_dir in runs.items():
+        t, amp, length, depth = sloshing_amplitude(run_dir)
+        r = sloshing_decay(run_dir)
+        line, = ax.plot(t, 100 * amp, lw=1, label=f"{label}: sigma = {r['sigma_1_s']:.2f} /s, "
+                                                  f"omega {100 * r['omega_rel_error']:+.1f} %")
+        ax.plot(t, 100 * r["fit_amplitude_m"] * np.exp(-r["sigma_1_s"] * t), "--", color=line.get_color(), lw=0.8)
+    ax.plot(t, 100 * amp[0] * np.cos(r["omega_linear_rad_s"] * t), ":", color="k", lw=0.8,
+            label="linear theory, undamped")
+    ax.set(xlabel="t (s)", ylabel="first mode a(t) (cm)",
+           title=f"sloshing, L = {length:g} m, h = {depth:g} m (kh = {r['kh']:.2f}): the mode let go from rest")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def plot_absorption(runs: dict[str, Path], path: Path) -> None:
     """eta at G3 and G4 of the solitary_wave tank run with and without absorption, with
     the windows paddle_reflection averages over."""
@@ -839,7 +920,12 @@ def plot_channel(run_dir: Path, path: Path) -> None:
     plt.close(fig)
 
 
-VALIDATIONS = ("hydrostatic", "still_water", "plate", "impact", "dam_break", "channel", "waves", "focused_group")
+VALIDATIONS = ("hydrostatic", "still_water", "plate", "impact", "dam_break", "channel", "waves", "focused_group",
+               "sloshing")
+
+# the sloshing runs of `mpsfloe validate --only sloshing`: label -> (d, overrides)
+SLOSHING_RUNS = {"standard, d = 1 cm": (0.01, []), "standard, d = 0.5 cm": (0.005, []),
+                 "refined, d = 1 cm": (0.01, ['mps.scheme="refined"'])}
 
 
 def validate_all(out_dir: Path, only=None) -> dict:
@@ -927,5 +1013,10 @@ def validate_all(out_dir: Path, only=None) -> dict:
                                         for th in ("long_wave", "linear")}
         if "focused_group" in wanted:
             summary["focused_group"] = run_focused_group(Path(tmp) / "focused")
+        if "sloshing" in wanted:
+            runs = {label: Path(tmp) / f"sloshing_{n}" for n, label in enumerate(SLOSHING_RUNS)}
+            summary["sloshing"] = {label: run_sloshing(runs[label], d, 8.0, over)
+                                   for label, (d, over) in SLOSHING_RUNS.items()}
+            plot_sloshing(runs, out_dir / "sloshing.png")
     results_path.write_text(json.dumps(summary, indent=2) + "\n")
     return summary
