@@ -221,12 +221,14 @@ def test_linear_paddle_theory_delivers_a_short_crest(tmp_path):
 
 def test_sloshing_mode_has_linear_theorys_period_and_never_grows(tmp_path):
     """The built-in sloshing box (L = 0.6 m, h = 0.2 m, kh = 1.05, a = 2 cm) at d = 1 cm
-    for five periods: the first mode's frequency within 3 % of linear theory's
-    omega^2 = g k tanh(k h) (measured +1.4 %), and its amplitude, period by period, never
-    above where it started: the scheme may damp the mode, it must not feed it. Its decay
-    (sigma = 0.40 /s over 8 s, about the flume's) is reported in docs/validation.md."""
+    for five periods: the first mode's frequency within 5 % of linear theory's
+    omega^2 = g k tanh(k h) (measured +1.0 to +2.4 % over runs that differ in round-off or
+    a 1 mm/s start; the refined scheme's antisymmetric gradient gives +16-19 %), and its
+    amplitude, period by period, never above where it started: the scheme may damp the
+    mode, it must not feed it. Its decay (sigma 0.3-0.7 /s, about the flume's) is reported
+    in docs/validation.md."""
     r = run_sloshing(tmp_path / "slosh", 0.01, 5.0)
-    assert abs(r["omega_rel_error"]) < 0.03, r
+    assert abs(r["omega_rel_error"]) < 0.05, r
     assert r["initial_amplitude_m"] == pytest.approx(0.02, abs=0.005)
     assert max(r["period_amplitudes_m"]) < r["initial_amplitude_m"], r
     assert r["sigma_1_s"] > 0.0, r

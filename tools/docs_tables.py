@@ -112,6 +112,14 @@ def paddle_rows(runs: dict) -> list[tuple[str, str, str]]:
     return [row]
 
 
+def sloshing_rows(runs: dict) -> list[tuple[str, str, str]]:
+    """README rows of the sloshing box: each run's period and damping of its first mode."""
+    return [(f"sloshing box, first mode (kh = {r['kh']:.2f}, a = {100 * r['initial_amplitude_m']:.0f} cm), {label}",
+             "omega^2 = g k tanh(k h); no damping (water's: under 0.1 % a period)",
+             f"omega {pct(r['omega_rel_error'])}; amplitude kept a period {r['decay_per_period']:.2f}")
+            for label, r in runs.items()]
+
+
 def readme_validation(res: dict) -> str:
     h = hydrostatic_rows(res["hydrostatic"])
     dams = dam_rows(res["dam_break"])
@@ -154,6 +162,7 @@ def readme_validation(res: dict) -> str:
         (f"single cnoidal wave (H = {cn['height_m']:g} m), first gauge", "H ± 15 %",
          pct(first["crest_m"] / cn["height_m"] - 1)),
         ("paddle stroke", "integral of c eta / (h + eta)", "to 1e-3"),
+        *sloshing_rows(res.get("sloshing", {})),
     ]
     lines = ["| check | reference | result |", "|---|---|---|"]
     lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
