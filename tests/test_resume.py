@@ -14,6 +14,7 @@ import pytest
 from mpsfloe.checkpoint import newest_checkpoint
 from mpsfloe.config import load_case
 from mpsfloe.errors import RunError
+from mpsfloe.output.series import read_csv
 from mpsfloe.simulation import Simulation, prepare_run_dir
 from mpsfloe.state import BODY, FLUID
 
@@ -364,7 +365,11 @@ def test_results_do_not_depend_on_the_thread_count_even_across_a_resume(tmp_path
 def test_a_format_3_checkpoint_resumes_to_the_result_of_a_straight_run(tmp_path):
     """tests/data/checkpoint_v3: tiny_plate (output.vtu off, 0.2 s) stopped at t = 0.08 s
     by mpsfloe 066eb47, whose checkpoints were of format 3 (before the parts). Resumed by
-    this mpsfloe, it ends byte for byte where this mpsfloe's straight run ends."""
+    this mpsfloe, it ends where this mpsfloe's straight run ends: the same rows and times,
+    every body column within 1e-6 of its largest value. (Byte for byte on the CPU that
+    wrote the fixture; numba compiles the kernels for the CPU it runs on, and another one
+    rounds differently: on an AMD EPYC the columns differ by up to 1e-7 of their scale. A
+    state restored wrongly, a velocity or a step off, moves them by 1e-3 or more.)"""
     import shutil
     from pathlib import Path
     fixture = Path(__file__).parent / "data" / "checkpoint_v3"
@@ -380,5 +385,10 @@ def test_a_format_3_checkpoint_resumes_to_the_result_of_a_straight_run(tmp_path)
         p = mpsfloe(*args, "--quiet", "--no-report")
         _, err = p.communicate(timeout=300)
         assert p.returncode == 0, err
-    assert (resumed / "bodies.csv").read_bytes() == (straight / "bodies.csv").read_bytes()
+    a, b = read_csv(resumed / "bodies.csv"), read_csv(straight / "bodies.csv")
+    assert list(a) == list(b)
+    for key in ("time_s", "body", "name"):
+        assert (a[key] == b[key]).all(), key
+    for key in set(a) - {"time_s", "body", "name"}:
+        assert np.abs(a[key] - b[key]).max() <= 1e-6 * np.abs(b[key]).max(), key
     assert newest_checkpoint(resumed)[2]["version"] == 4
