@@ -241,3 +241,35 @@ def test_extrapolated_space_potential_is_exact_for_hydrostatic_water(model):
         assert abs(term - zero[i] * p[i]) > 0.25 * abs(term)
     assert linear[column[0]] == pytest.approx(0.0, abs=1e-9 * lap0)
     assert neighbour_term(column[0]) == pytest.approx(0.0, abs=1e-9 * abs(neighbour_term(column[1])))
+
+
+def test_gradients_of_the_hydrostatic_field_under_a_free_surface():
+    """A lattice block of water whose top row is the free surface (p = 0 there, p = rho g
+    (H - y) below): both the antisymmetric and the min-pressure gradient give rho g in
+    every row below the surface, to 1 % (the min-pressure one is 0.8 % low in the row
+    just below it, the antisymmetric one exact), and half of it in the surface row. So the
+    antisymmetric gradient's too-fast sloshing mode (docs/validation.md, "Sloshing") is
+    not an error of the static field under the surface."""
+    from types import SimpleNamespace
+    from mpsfloe.kernels.operators import neighborhood_minimum
+    from mpsfloe.scheme import AntisymmetricGradient
+    d = 0.01
+    X, Y = np.meshgrid(np.arange(40) * d + d / 2, np.arange(20) * d + d / 2)
+    pos = np.column_stack([X.ravel(), Y.ravel()])
+    H = pos[:, 1].max()
+    nl = NeighborList(pos.min(axis=0) - d, np.ptp(pos, axis=0) + 2 * d, 3.7 * d, 0.6 * d)
+    nl.build(pos)
+    role = roles(np.full(len(pos), FLUID, np.int8))
+    n0, _ = lattice_constants(2.1)
+    p = 1000.0 * 9.81 * (H - pos[:, 1])
+    anti = AntisymmetricGradient(SimpleNamespace(re_nd_m=2.1 * d, n0_nd=n0), False).gradient(
+        SimpleNamespace(pos_m=pos, pressure_Pa=p), role, nl)
+    pmin = neighborhood_minimum(pos, p, nl.ptr, nl.idx, 2.1 * d, role)
+    plain = gradient_scalar(pos, p, pmin, nl.ptr, nl.idx, 2.1 * d, n0, role, False)
+    column = np.abs(pos[:, 0] - 0.205) < 1e-9          # away from the block's sides
+    depth_d = np.round((H - pos[column, 1]) / d).astype(int)
+    for g in (anti, plain):
+        ratio = g[column, 1] / -9810.0
+        assert np.abs(ratio[(depth_d >= 1) & (depth_d <= 10)] - 1.0).max() < 0.01
+        assert ratio[depth_d == 0][0] == pytest.approx(0.5, abs=0.01)
+    assert np.abs(anti[column, 1][(depth_d >= 1) & (depth_d <= 10)] / -9810.0 - 1.0).max() < 1e-9
