@@ -250,9 +250,7 @@ def test_gradients_of_the_hydrostatic_field_under_a_free_surface():
     just below it, the antisymmetric one exact), and half of it in the surface row. So the
     antisymmetric gradient's too-fast sloshing mode (docs/validation.md, "Sloshing") is
     not an error of the static field under the surface."""
-    from types import SimpleNamespace
     from mpsfloe.kernels.operators import neighborhood_minimum
-    from mpsfloe.scheme import AntisymmetricGradient
     d = 0.01
     X, Y = np.meshgrid(np.arange(40) * d + d / 2, np.arange(20) * d + d / 2)
     pos = np.column_stack([X.ravel(), Y.ravel()])
@@ -262,8 +260,7 @@ def test_gradients_of_the_hydrostatic_field_under_a_free_surface():
     role = roles(np.full(len(pos), FLUID, np.int8))
     n0, _ = lattice_constants(2.1)
     p = 1000.0 * 9.81 * (H - pos[:, 1])
-    anti = AntisymmetricGradient(SimpleNamespace(re_nd_m=2.1 * d, n0_nd=n0), False).gradient(
-        SimpleNamespace(pos_m=pos, pressure_Pa=p), role, nl)
+    anti = _antisymmetric(pos, p, nl, d, n0, role)
     pmin = neighborhood_minimum(pos, p, nl.ptr, nl.idx, 2.1 * d, role)
     plain = gradient_scalar(pos, p, pmin, nl.ptr, nl.idx, 2.1 * d, n0, role, False)
     column = np.abs(pos[:, 0] - 0.205) < 1e-9          # away from the block's sides

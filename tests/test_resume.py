@@ -369,7 +369,8 @@ def test_a_format_3_checkpoint_resumes_to_the_result_of_a_straight_run(tmp_path)
     every body column within 1e-6 of its largest value. (Byte for byte on the CPU that
     wrote the fixture; numba compiles the kernels for the CPU it runs on, and another one
     rounds differently: on an AMD EPYC the columns differ by up to 1e-7 of their scale. A
-    state restored wrongly, a velocity or a step off, moves them by 1e-3 or more.)"""
+    random start velocity of only 0.1 mm/s moves every column by 4e-5 of its scale or more
+    over this run, so a state restored wrongly cannot pass.)"""
     import shutil
     from pathlib import Path
     fixture = Path(__file__).parent / "data" / "checkpoint_v3"

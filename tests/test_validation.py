@@ -222,8 +222,10 @@ def test_linear_paddle_theory_delivers_a_short_crest(tmp_path):
 def test_sloshing_mode_has_linear_theorys_period_and_never_grows(tmp_path):
     """The built-in sloshing box (L = 0.6 m, h = 0.2 m, kh = 1.05, a = 2 cm) at d = 1 cm
     for five periods: the first mode's frequency within 5 % of linear theory's
-    omega^2 = g k tanh(k h) (measured +1.0 to +2.4 % over runs that differ in round-off or
-    a 1 mm/s start; the refined scheme's antisymmetric gradient gives +16-19 %), and its
+    omega^2 = g k tanh(k h). The particles know the box's length to d and its depth to d/2,
+    which alone moves omega by 1.3 % and 0.7 %; the bound is twice that, with room for the
+    round-off spread (measured +0.9 to +2.4 % over runs that differ in round-off or a
+    1 mm/s start; the refined scheme's antisymmetric gradient gives +16-19 %), and its
     amplitude, period by period, never above where it started: the scheme may damp the
     mode, it must not feed it. Its decay (sigma 0.3-0.7 /s, about the flume's) is reported
     in docs/validation.md."""

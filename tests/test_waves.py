@@ -308,7 +308,6 @@ def test_flume_harmonics_of_a_synthetic_record(tmp_path):
         assert 0.6 * 0.88 - 1e-3 <= g["first"] <= 0.6 * 1.12 + 1e-3   # incident +- reflected
 
 
-
 def test_sloshing_decay_of_a_synthetic_record(tmp_path):
     """validation.sloshing_decay on gauge records made by hand: the first standing mode
     a0 exp(-sigma t) cos(omega t) of a 0.6 m box, 0.2 m deep, with a second mode and a
@@ -320,7 +319,7 @@ def test_sloshing_decay_of_a_synthetic_record(tmp_path):
     from mpsfloe.validation import sloshing_decay
     L, h, a0, sigma, omega = 0.6, 0.2, 0.02, 0.3, 6.4
     k = math.pi / L
-    case = {"particles": {"spacing_m": 0.01}, "mps": {"scheme": "standard"},
+    case = {"particles": {"spacing_m": 0.01}, "mps": {"scheme": "standard"}, "fluid": {"gravity_m_s2": 9.81},
             "solids": [{"type": "tank", "x_min_m": 0.0, "x_max_m": L}],
             "fluid_regions": [{"vertices_m": [[0, 0], [L, 0], [L, h], [0, h]]}]}
     (tmp_path / "case.json").write_text(json.dumps(case))
@@ -339,6 +338,7 @@ def test_sloshing_decay_of_a_synthetic_record(tmp_path):
     assert r["fit_amplitude_m"] == pytest.approx(a0, abs=1e-4)
     assert r["sigma_1_s"] == pytest.approx(sigma, abs=1e-4) and r["omega_rad_s"] == pytest.approx(omega, abs=1e-4)
     assert r["period_amplitudes_m"][0] < a0 and r["period_amplitudes_m"][-1] < 0.2 * a0
+
 
 # ----------------------------------------------------------------- the wave target
 

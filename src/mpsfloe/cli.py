@@ -315,7 +315,7 @@ def _report(run_dir: Path, animation: bool) -> int:
         print(f"  floe {m['body']}: {m['mode']:13s} peak {m['peak_angle_deg']:+6.0f} deg, {sub}, "
               f"net dx {m['net_dx_m']:+.3f} m")
     c = result["contact"]
-    if result["modes"]:    # a case without floating bodies has no approach to report
+    if c is not None:
         print(f"  closest approach in the snapshots: floe-floe {c['floe_floe_d']:.2f} d, floe-wall {c['floe_wall_d']:.2f} d")
     print(f"report: {result['report']}")
     return 0

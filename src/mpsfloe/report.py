@@ -209,7 +209,7 @@ def _fmt(v, unit="", digits=3):
 
 def write_html(run_dir: Path, case: dict, summary: dict, results: list[FloeResult],
                st: Structure | None, images: dict[str, list[Path]], animation: Path | None,
-               contact: dict) -> Path:
+               contact: dict | None) -> Path:
     report = case.get("report") or {}
     paper_modes = report.get("paper_modes") or []
     rows = []
@@ -246,7 +246,7 @@ def write_html(run_dir: Path, case: dict, summary: dict, results: list[FloeResul
     if case.get("inflow"):
         params.append(("inflow", f"{case['inflow'].get('velocity_m_s') or 'profile'} m/s over "
                                  f"{case['inflow']['depth_m']:g} m"))
-    if case.get("bodies"):
+    if contact is not None:
         params.append(("closest approach (snapshots)",
                        f"floe-floe {contact['floe_floe_d']:.2f} d, floe-wall {contact['floe_wall_d']:.2f} d "
                        "(particles 1 d apart in contact; much less means bodies interpenetrate)"))
@@ -309,7 +309,8 @@ def make_report(run_dir: Path, animation: bool = True) -> dict:
     times = report_cfg.get("frame_times_s") or list(np.linspace(0, summary.get("simulated_time_s", 0), 5))
     images["frames"] = write_frames(run_dir, case, series, times)
     movie = write_animation(run_dir, case, series, report_cfg.get("animation_max_frames", 150)) if animation else None
-    contact = closest_approach([f for _, f in snapshots(run_dir)], case["particles"]["spacing_m"])
+    contact = (closest_approach([f for _, f in snapshots(run_dir)], case["particles"]["spacing_m"])
+               if case.get("bodies") else None)   # no bodies: no approach to measure
     page = write_html(run_dir, case, summary, results, st, images, movie, contact)
     return {"modes": [r.__dict__ for r in results], "report": str(page), "contact": contact,
             "animation": str(movie) if movie else None,

@@ -787,16 +787,16 @@ def sloshing_amplitude(run_dir: Path) -> tuple[np.ndarray, np.ndarray, float, fl
     return g["time_s"][left], amp, length, float(depth)
 
 
-def sloshing_decay(run_dir: Path, gravity_m_s2: float = 9.81) -> dict:
-    """The first standing mode of a sloshing run (sloshing_amplitude) fitted with
-    a0 exp(-sigma t) cos(omega t + phi); beside it linear theory, omega^2 = g k tanh(k h),
-    the decay per period exp(-sigma T), the equivalent spatial decay of a progressive wave
-    of that kh, sigma / c_g, and each whole period's first-harmonic amplitude."""
+def standing_mode_fit(t: np.ndarray, amp: np.ndarray, length_m: float, depth_m: float,
+                      gravity_m_s2: float) -> dict:
+    """The first standing mode a(t) of a box of length_m and depth_m fitted with
+    a0 exp(-sigma t) cos(omega t + phi); beside it linear theory, omega^2 = g k tanh(k h)
+    with k = pi / L, the decay per period exp(-sigma T), the equivalent spatial decay of a
+    progressive wave of that kh, sigma / c_g, and each whole period's first-harmonic
+    amplitude."""
     from scipy.optimize import curve_fit
-    case = json.loads((Path(run_dir) / "case.json").read_text())
-    t, amp, length, depth = sloshing_amplitude(run_dir)
-    k = math.pi / length
-    omega_lin = math.sqrt(gravity_m_s2 * k * math.tanh(k * depth))
+    k = math.pi / length_m
+    omega_lin = math.sqrt(gravity_m_s2 * k * math.tanh(k * depth_m))
 
     def mode(t, a0, sigma, omega, phi):
         return a0 * np.exp(-sigma * t) * np.cos(omega * t + phi)
@@ -808,9 +808,8 @@ def sloshing_decay(run_dir: Path, gravity_m_s2: float = 9.81) -> dict:
         sel = (t >= i * period - 1e-9) & (t <= (i + 1) * period + 1e-9)
         z = 2.0 * np.trapezoid(amp[sel] * np.exp(-1j * omega_lin * t[sel]), t[sel]) / (t[sel][-1] - t[sel][0])
         per_period.append(float(abs(z)))
-    group = omega_lin / k * 0.5 * (1.0 + 2.0 * k * depth / math.sinh(2.0 * k * depth))
-    return {"spacing_m": case["particles"]["spacing_m"], "scheme": case["mps"]["scheme"],
-            "length_m": length, "depth_m": depth, "kh": float(k * depth),
+    group = omega_lin / k * 0.5 * (1.0 + 2.0 * k * depth_m / math.sinh(2.0 * k * depth_m))
+    return {"length_m": length_m, "depth_m": depth_m, "kh": float(k * depth_m),
             "initial_amplitude_m": float(amp[0]), "fit_amplitude_m": float(abs(a0)),
             "omega_rad_s": float(omega), "omega_linear_rad_s": omega_lin,
             "omega_rel_error": float(omega / omega_lin - 1.0), "sigma_1_s": float(sigma),
@@ -819,16 +818,25 @@ def sloshing_decay(run_dir: Path, gravity_m_s2: float = 9.81) -> dict:
             "period_amplitudes_m": per_period}
 
 
+def sloshing_decay(run_dir: Path) -> dict:
+    """The first standing mode of a sloshing run: sloshing_amplitude fitted by
+    standing_mode_fit with the case's gravity, and the run's spacing and scheme."""
+    case = json.loads((Path(run_dir) / "case.json").read_text())
+    return {"spacing_m": case["particles"]["spacing_m"], "scheme": case["mps"]["scheme"],
+            **standing_mode_fit(*sloshing_amplitude(run_dir), case["fluid"]["gravity_m_s2"])}
+
+
 def plot_sloshing(runs: dict[str, Path], path: Path) -> None:
     """The first mode's amplitude a(t) of each sloshing run, with its fitted decay
-    envelope +- a0 exp(-sigma t), beside linear theory's undamped mode."""
+    envelope a0 exp(-sigma t), beside linear theory's undamped mode."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(8, 3.8))
     for label, run_dir in runs.items():
         t, amp, length, depth = sloshing_amplitude(run_dir)
-        r = sloshing_decay(run_dir)
+        gravity = json.loads((Path(run_dir) / "case.json").read_text())["fluid"]["gravity_m_s2"]
+        r = standing_mode_fit(t, amp, length, depth, gravity)
         line, = ax.plot(t, 100 * amp, lw=1, label=f"{label}: sigma = {r['sigma_1_s']:.2f} /s, "
                                                   f"omega {100 * r['omega_rel_error']:+.1f} %")
         ax.plot(t, 100 * r["fit_amplitude_m"] * np.exp(-r["sigma_1_s"] * t), "--", color=line.get_color(), lw=0.8)
