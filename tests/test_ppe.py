@@ -8,7 +8,7 @@ from mpsfloe.kernels.collision import collide, dynamic_stabilisation
 from mpsfloe.kernels.neighbors import NeighborList
 from mpsfloe.kernels.operators import (lattice_constants, neighborhood_minimum, number_density,
                                        strain_rate_magnitude, viscous_gravity_acceleration, weight)
-from mpsfloe.pressure import PressureSolver, assemble_ppe
+from mpsfloe.pressure import AMGPreconditioner, PressureSolver, _Csr, assemble_ppe, pcg, smoothed_aggregation
 from mpsfloe.simulation import Simulation
 from mpsfloe.state import (DUMMY, FACING, FLUID, INFLOW_WALL, MOVES, THIN_WALL, UNKNOWN, WALL,
                            Particles, roles)
@@ -86,6 +86,38 @@ def test_three_solvers_agree(tank):
     scale = np.abs(x["direct"]).max()
     assert np.abs(x["cg_amg"] - x["direct"]).max() < 1e-7 * scale
     assert np.abs(x["cg_jacobi"] - x["direct"]).max() < 1e-7 * scale
+
+
+def test_smoothed_aggregation_is_pyamgs_hierarchy():
+    """The CSR build (pressure.smoothed_aggregation) gives pyamg's smoothed-aggregation
+    hierarchy for a scalar problem (constant candidate, Jacobi-smoothed prolongator with
+    local weights) level for level: the same prolongators and Galerkin matrices."""
+    import pyamg
+    A = pyamg.gallery.poisson((60, 60), format="csr")
+    for theta in (0.0, 0.2):
+        ml = pyamg.smoothed_aggregation_solver(A, symmetry="symmetric", max_coarse=400,
+                                               strength=("symmetric", {"theta": theta}),
+                                               improve_candidates=None,
+                                               smooth=("jacobi", {"weighting": "local"}))
+        matrices, prolongators = smoothed_aggregation(A, theta)
+        assert len(matrices) == len(ml.levels) >= 3
+        for M, P, lv in zip(matrices, prolongators, ml.levels):
+            assert abs(M - lv.A).max() < 1e-12 * abs(lv.A).max()
+            assert abs(P - lv.P).max() < 1e-12
+
+
+def test_strength_threshold_halves_the_iterations_on_an_mps_ppe():
+    """On the sloshing box's PPE (1,482 unknowns, d = 1 cm) a strength threshold of 0.05
+    (solver.amg_strength's default) aggregates along the nearest lattice neighbours and CG
+    needs markedly fewer iterations than with every coupling strong (theta = 0: measured
+    6 against 10 here, 11.8 against 21.1 a step in the reference dam break)."""
+    _, _, ppe = _system("sloshing")
+    iterations = {}
+    for theta in (0.0, 0.05):
+        M = AMGPreconditioner(ppe.A, strength=theta)
+        assert M.levels >= 2
+        iterations[theta] = pcg(_Csr(ppe.A), ppe.b, np.zeros(ppe.A.shape[0]), M, 1e-8, 500)[1]
+    assert iterations[0.05] <= 0.75 * iterations[0.0]
 
 
 def test_extrapolated_guess_is_linear_in_the_last_two_solutions_and_forgotten_at_a_rebuild(tank):

@@ -225,33 +225,70 @@ class _Csr:
         return out
 
 
+def smoothed_aggregation(A, strength: float, max_coarse: int = 400, omega: float = 4.0 / 3.0):
+    """The levels of a smoothed-aggregation hierarchy for the SPD matrix A (CSR), as
+    pyamg's smoothed_aggregation_solver builds it for a scalar problem (constant near
+    null space, Jacobi-smoothed prolongator with the Gershgorin row weights), but kept
+    in CSR throughout: pyamg's BSR path adds the coarse levels' duplicates in a Python
+    loop (scipy's bsr sum_duplicates), 0.17 s of a 0.25 s build at d = 2.5 mm.
+
+    Per level: the strength graph (|a_ij| >= strength sqrt(a_ii a_jj)), standard
+    aggregation on it, the tentative prolongator T (the level's candidate B, the constant
+    on the finest level, on each aggregate, normalised; the norms are the next level's
+    B), P = (I - omega D^-1 A) T with D the row sums of |A|, and the Galerkin product
+    P^T A P as the next level. Returns (matrices, prolongators)."""
+    from pyamg.aggregation import standard_aggregation
+    from pyamg.strength import symmetric_strength_of_connection
+    matrices, prolongators = [sp.csr_matrix(A)], []
+    candidate = np.ones(A.shape[0])
+    while matrices[-1].shape[0] > max_coarse:
+        A = matrices[-1]
+        aggregates = sp.csr_matrix(standard_aggregation(symmetric_strength_of_connection(A, strength))[0])
+        coarse = aggregates.shape[1]
+        if aggregates.nnz == 0 or coarse >= A.shape[0]:   # no strong coupling left
+            break
+        norm = np.sqrt(aggregates.T @ candidate ** 2)
+        T = sp.diags(candidate) @ aggregates @ sp.diags(1.0 / norm)
+        candidate = norm
+        weight = omega / np.asarray(abs(A).sum(axis=1)).ravel()
+        P = sp.csr_matrix(T - sp.diags(weight) @ (A @ T))
+        matrices.append(sp.csr_matrix(P.T @ (A @ P)))
+        prolongators.append(P)
+    return matrices, prolongators
+
+
 class AMGPreconditioner:
-    """A symmetric V-cycle on a smoothed-aggregation hierarchy (pyamg), run by numba.
+    """A symmetric V-cycle on a smoothed-aggregation hierarchy (`smoothed_aggregation`),
+    run by numba.
 
     The hierarchy is built from one matrix and may precondition the matrices of
     the next steps (same size and ordering): CG stays exact, it only needs a few
     more iterations as the particles drift from the configuration it was built on.
     Smoothing is damped Jacobi (omega = 2/3, `sweeps` before and after), parallel
-    and symmetric, so the cycle is a valid CG preconditioner.
+    and symmetric, so the cycle is a valid CG preconditioner. strength: the threshold
+    theta of the strength of connection (|a_ij| >= theta sqrt(a_ii a_jj)); aggregates
+    grow along the strong couplings only, so theta = 0 on the wide MPS stencil (some 28
+    neighbours a row) makes aggregates of about 30 particles, a coarse level too coarse
+    for the V-cycle to help much.
     """
 
     omega = 2.0 / 3.0
 
-    def __init__(self, A, sweeps: int = 1):
-        import pyamg
-        ml = pyamg.smoothed_aggregation_solver(A, symmetry="symmetric", max_coarse=400,
-                                               improve_candidates=None,
-                                               smooth=("jacobi", {"weighting": "local"}))
+    def __init__(self, A, sweeps: int = 1, strength: float = 0.0):
+        matrices, prolongators = smoothed_aggregation(A, strength)
         self.size = A.shape[0]
         self.sweeps = sweeps
         # single-precision values: the cycle is memory-bound and only preconditions (CG
         # itself runs in double precision on the exact matrix)
-        self.A = [_Csr(lv.A, np.float32) for lv in ml.levels]
-        self.P = [_Csr(lv.P, np.float32) for lv in ml.levels[:-1]]
-        self.R = [_Csr(lv.P.T, np.float32) for lv in ml.levels[:-1]]
-        self.inv_diag = [1.0 / lv.A.diagonal() for lv in ml.levels]
-        self.coarse_inv = np.linalg.pinv(ml.levels[-1].A.toarray())
-        self.levels = len(ml.levels)
+        self.A = [_Csr(M, np.float32) for M in matrices]
+        self.P = [_Csr(P, np.float32) for P in prolongators]
+        self.R = [_Csr(P.T, np.float32) for P in prolongators]
+        self.inv_diag = [1.0 / M.diagonal() for M in matrices]
+        # the coarsest level solved exactly (a pseudo-inverse: symmetric, so through eigh)
+        w, V = np.linalg.eigh(matrices[-1].toarray())
+        keep = np.abs(w) > 1e-12 * np.abs(w).max()
+        self.coarse_inv = (V[:, keep] / w[keep]) @ V[:, keep].T
+        self.levels = len(matrices)
 
     def _cycle(self, level: int, b):
         if level == self.levels - 1:
@@ -316,11 +353,12 @@ class PressureSolver:
     """
 
     def __init__(self, method: str, rtol: float, max_iterations: int, rebuild_factor: float = 2.0,
-                 initial_guess: str = "previous"):
+                 initial_guess: str = "previous", amg_strength: float = 0.0):
         if method not in ("cg_amg", "cg_jacobi", "direct"):
             raise ValueError(f"unknown solver method {method!r}")
         self.method = method
         self.initial_guess = initial_guess
+        self.amg_strength = amg_strength
         self.history: list[np.ndarray] = []   # "extrapolated": the last two solutions since invalidate()
         self.rtol = rtol
         self.max_iterations = max_iterations
@@ -358,7 +396,7 @@ class PressureSolver:
         else:
             fresh = self.preconditioner is None or self.preconditioner.size != A.shape[0]
             if fresh:
-                self.preconditioner = AMGPreconditioner(A)
+                self.preconditioner = AMGPreconditioner(A, strength=self.amg_strength)
                 self.builds += 1
             x, it, res, ok = pcg(Ac, b, x0, self.preconditioner, self.rtol, self.max_iterations)
             if fresh:

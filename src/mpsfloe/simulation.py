@@ -107,7 +107,8 @@ class Simulation:
         self.particles.number_density = number_density(self.particles.pos_m, self.nlist.ptr,
                                                        self.nlist.idx, self.model.re_nd_m)
         self.solver = PressureSolver(case.solver.method, case.solver.relative_tolerance,
-                                     case.solver.max_iterations, initial_guess=case.solver.initial_guess)
+                                     case.solver.max_iterations, initial_guess=case.solver.initial_guess,
+                                     amg_strength=case.solver.amg_strength)
         self.watchdog = Watchdog(case, self.geometry, self.bodies.names,
                                  expected_speed_m_s(case, self.paddle, self.inflow,
                                                     float(np.hypot(*self.particles.vel_m_s.T).max())))

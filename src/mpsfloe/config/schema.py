@@ -121,11 +121,16 @@ class MPSCfg(Strict):
 class SolverCfg(Strict):
     """The PPE solver. initial_guess: CG starts from the last step's pressures
     ("previous") or from their linear extrapolation 2 p^n - p^(n-1) ("extrapolated";
-    about 5 % fewer iterations, measured in the dam break and channel_current)."""
+    about 5 % fewer iterations, measured in the dam break and channel_current).
+    amg_strength: the AMG's strength threshold theta (pressure.AMGPreconditioner): a
+    coupling a_ij is strong when |a_ij| >= theta sqrt(a_ii a_jj). 0.05 keeps the nearest
+    eight lattice neighbours of the standard Laplacian (re = 3.1 d), and CG needs about
+    half the iterations of theta = 0 (every neighbour strong; README, Performance)."""
     method: Literal["cg_amg", "cg_jacobi", "direct"] = "cg_amg"
     relative_tolerance: Annotated[float, Field(strict=True, gt=0, lt=1)] = 1.0e-5
     max_iterations: Annotated[int, Field(strict=True, ge=1)] = 2000
     initial_guess: Literal["previous", "extrapolated"] = "previous"
+    amg_strength: Annotated[float, Field(strict=True, ge=0, lt=1)] = 0.05
 
 
 class TimeCfg(Strict):
