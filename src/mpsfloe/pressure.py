@@ -42,7 +42,9 @@ import scipy.sparse.linalg as spla
 from numba import njit, prange
 
 from mpsfloe.kernels.operators import laplacian_coefficient
-from mpsfloe.kernels.sparse import cg_direction, cg_step, csr_matvec, dot, jacobi_sweep, residual
+from mpsfloe.kernels.sparse import (cg_direction, cg_step, csr_matvec, csr_matvec_add, dot, split_jacobi,
+                                    split_matvec, split_matvec_dot, split_residual,
+                                    split_smooth_from_zero)
 from mpsfloe.state import EXTRAPOLATED, FACING, UNKNOWN
 
 BEHIND_FACE_D = 1.5   # a particle this far (in d) behind a thin wall's face is on its other side
@@ -83,39 +85,25 @@ def is_row_neighbour(i, j, role, unknown, surface, pos_m, normal_m, re_m, behind
 
 
 @njit(parallel=True, cache=True)
-def _row_counts(pos_m, role, normal_m, unknown, surface, ptr, idx, re_m, behind_m, model):
-    n = pos_m.shape[0]
-    counts = np.zeros(n, np.int64)
-    for i in prange(n):
-        if unknown[i] < 0:
-            continue
-        c = 1
-        if not surface[i]:
-            for k in range(ptr[i], ptr[i + 1]):
-                if is_row_neighbour(i, idx[k], role, unknown, surface, pos_m, normal_m, re_m,
-                                    behind_m, model):
-                    c += 1
-        counts[i] = c
-    return counts
-
-
-@njit(parallel=True, cache=True)
 def _fill_rows(pos_m, density, role, normal_m, mover, unknown, surface, ptr, idx, re_m, behind_m,
                model, scale, diag_extra, virtual_a, fluid_density, g_x, g_y, wall_acc, hydrostatic,
-               row_ptr, cols, vals, wall_source):
-    """Row u of every unknown i: columns in ascending order (the diagonal in its place),
-    values c_ij; wall_source[u] the extrapolated dummies' known part (module docstring);
-    virtual_a[i] (or length 0: none) the coefficient of a virtual neighbour held at p = 0."""
+               slot_cols, slot_vals, counts, diag, wall_source):
+    """Row u of every unknown i, written into i's slots of the neighbour list
+    (slot_cols/slot_vals[ptr[i]:], counts[u] of them): the off-diagonal columns in
+    ascending order with their values -c_ij, c_ij rounded to single precision first and
+    the diagonal diag[u] summed from the rounded values (so each row of the stored
+    Laplacian still sums to its Dirichlet and compressibility terms exactly);
+    wall_source[u] the extrapolated dummies' known part (module docstring); virtual_a[i]
+    (or length 0: none) the coefficient of a virtual neighbour held at p = 0."""
     n = pos_m.shape[0]
     for i in prange(n):
         u = unknown[i]
         if u < 0:
             continue
-        c = row_ptr[u]
-        diag_pos = -1
-        diag = diag_extra
+        c = ptr[i]
+        d = diag_extra
         if virtual_a.shape[0] > 0:
-            diag += virtual_a[i] / density[i]
+            d += virtual_a[i] / density[i]
         extra = 0.0
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
@@ -135,37 +123,81 @@ def _fill_rows(pos_m, density, role, normal_m, mover, unknown, surface, ptr, idx
                 continue
             if unknown[j] < 0:
                 continue
-            cij = a * 2.0 / (density[i] + density[j])
-            diag += cij
+            cij = np.float32(a * 2.0 / (density[i] + density[j]))
+            d += cij
             if not surface[i] and not surface[j]:
-                if diag_pos < 0 and unknown[j] > u:
-                    diag_pos = c
-                    c += 1
-                cols[c] = unknown[j]
-                vals[c] = -cij
+                slot_cols[c] = unknown[j]
+                slot_vals[c] = -cij
                 c += 1
-        if diag_pos < 0:
-            diag_pos = c
-            c += 1
-        cols[diag_pos] = u
-        vals[diag_pos] = diag
+        counts[u] = c - ptr[i]
+        diag[u] = d if d > 0.0 else 1.0   # a row coupled to nothing (a lone surface particle): p = b = 0
         wall_source[u] = extra
+
+
+@njit(parallel=True, cache=True)
+def _compact(slot_cols, slot_vals, ptr, particle, indptr, indices, data):
+    """The rows' entries moved from their particles' slots into CSR order."""
+    for u in prange(particle.shape[0]):
+        src = ptr[particle[u]]
+        for k in range(indptr[u + 1] - indptr[u]):
+            indices[indptr[u] + k] = slot_cols[src + k]
+            data[indptr[u] + k] = slot_vals[src + k]
+
+
+@dataclass
+class SplitMatrix:
+    """A symmetric system matrix as the solver's kernels read it (kernels/sparse.py): its
+    diagonal in double precision and its off-diagonal entries as CSR, values in single
+    precision and indices in 32 bits (the products are memory-bound: 8 bytes an entry
+    instead of 12)."""
+    diag: np.ndarray
+    indptr: np.ndarray
+    indices: np.ndarray
+    data: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.diag.shape[0], self.diag.shape[0]
+
+    @classmethod
+    def from_scipy(cls, A) -> "SplitMatrix":
+        A = sp.csr_matrix(A)
+        off = sp.csr_matrix(A - sp.diags(A.diagonal()))
+        off.eliminate_zeros()
+        off.sort_indices()
+        return cls(A.diagonal().astype(np.float64), off.indptr.astype(np.int32),
+                   off.indices.astype(np.int32), off.data.astype(np.float32))
+
+    def to_scipy(self) -> sp.csr_matrix:
+        """The matrix in double precision (scipy CSR), diagonal included."""
+        off = sp.csr_matrix((self.data.astype(np.float64), self.indices, self.indptr), shape=self.shape)
+        return sp.csr_matrix(off + sp.diags(self.diag))
+
+    def matvec(self, x):
+        out = np.empty(self.shape[0])
+        split_matvec(self.diag, self.indptr, self.indices, self.data, x, out)
+        return out
 
 
 @dataclass
 class PPE:
     """One assembled system: A p = b over the unknowns; unknown[i] is particle i's row
     (-1 for a dummy); surface the particles held at p = 0."""
-    A: sp.csr_matrix
+    matrix: SplitMatrix
     b: np.ndarray
     unknown: np.ndarray
     surface: np.ndarray
+
+    @property
+    def A(self) -> sp.csr_matrix:
+        """The matrix as scipy CSR in double precision."""
+        return self.matrix.to_scipy()
 
 
 def assemble_ppe(s, role, surface, source, ptr, idx, re_m: float, model: int, scale: float,
                  diag_extra: float, fluid_density_kg_m3: float, gravity_m_s2, wall_acc_m_s2,
                  hydrostatic: bool, spacing_m: float, virtual_a: np.ndarray | None = None) -> PPE:
-    """Build the PPE (module docstring) straight into CSR.
+    """Build the PPE (module docstring) in one pass over the neighbour list.
 
     Every particle with an UNKNOWN role has a row, so the system keeps its size and
     ordering from step to step (a preconditioner can serve several steps). A surface
@@ -178,27 +210,29 @@ def assemble_ppe(s, role, surface, source, ptr, idx, re_m: float, model: int, sc
     potential particles; c = a / rho_i on the diagonal), or None for none.
     """
     solved = (role & UNKNOWN) != 0
+    particle = np.flatnonzero(solved)
     unknown = np.full(role.shape[0], -1, np.int64)
-    nu = int(solved.sum())
-    unknown[solved] = np.arange(nu)
-    behind_m = BEHIND_FACE_D * spacing_m
-    counts = _row_counts(s.pos_m, role, s.normal_m, unknown, surface, ptr, idx, re_m, behind_m,
-                         model)[solved]
-    row_ptr = np.zeros(nu + 1, np.int64)
-    np.cumsum(counts, out=row_ptr[1:])
-    cols = np.empty(row_ptr[-1], np.int64)
-    vals = np.empty(row_ptr[-1])
-    wall_source = np.zeros(nu)
+    nu = particle.shape[0]
+    unknown[particle] = np.arange(nu)
+    slot_cols = np.empty(idx.shape[0], np.int32)
+    slot_vals = np.empty(idx.shape[0], np.float32)
+    counts = np.empty(nu, np.int64)
+    diag = np.empty(nu)
+    wall_source = np.empty(nu)
     if virtual_a is None:
         virtual_a = np.zeros(0)
     _fill_rows(s.pos_m, s.density_kg_m3, role, s.normal_m, s.mover, unknown, surface, ptr, idx,
-               re_m, behind_m, model, scale, diag_extra, virtual_a, fluid_density_kg_m3, gravity_m_s2[0],
-               gravity_m_s2[1], wall_acc_m_s2, hydrostatic, row_ptr, cols, vals, wall_source)
-    A = sp.csr_matrix((vals, cols.astype(np.int32), row_ptr.astype(np.int32)), shape=(nu, nu))
-    A.has_sorted_indices = True
+               re_m, BEHIND_FACE_D * spacing_m, model, scale, diag_extra, virtual_a, fluid_density_kg_m3,
+               gravity_m_s2[0], gravity_m_s2[1], wall_acc_m_s2, hydrostatic, slot_cols, slot_vals,
+               counts, diag, wall_source)
+    indptr = np.zeros(nu + 1, np.int32)
+    np.cumsum(counts, out=indptr[1:])
+    indices = np.empty(indptr[-1], np.int32)
+    data = np.empty(indptr[-1], np.float32)
+    _compact(slot_cols, slot_vals, ptr, particle, indptr, indices, data)
     inner = ~surface[solved]
     b = np.where(inner, source[solved] + wall_source, 0.0)
-    return PPE(A, b, unknown, surface)
+    return PPE(SplitMatrix(diag, indptr, indices, data), b, unknown, surface)
 
 
 @dataclass
@@ -209,14 +243,15 @@ class SolveResult:
 
 
 class _Csr:
-    """A CSR matrix as plain arrays for the numba kernels (values in `dtype`)."""
+    """A prolongator or restriction as plain CSR arrays for the numba kernels (single
+    precision values, 32-bit indices)."""
 
-    def __init__(self, M, dtype=np.float64):
+    def __init__(self, M):
         M = sp.csr_matrix(M)
         M.sort_indices()
-        self.indptr = M.indptr.astype(np.int32)  # int32: less memory traffic than int64
+        self.indptr = M.indptr.astype(np.int32)
         self.indices = M.indices.astype(np.int32)
-        self.data = M.data.astype(dtype)
+        self.data = M.data.astype(np.float32)
         self.shape = M.shape
 
     def matvec(self, x):
@@ -264,61 +299,54 @@ class AMGPreconditioner:
     The hierarchy is built from one matrix and may precondition the matrices of
     the next steps (same size and ordering): CG stays exact, it only needs a few
     more iterations as the particles drift from the configuration it was built on.
-    Smoothing is damped Jacobi (omega = 2/3, `sweeps` before and after), parallel
+    Smoothing is one damped Jacobi sweep (omega = 2/3) before and one after, parallel
     and symmetric, so the cycle is a valid CG preconditioner. strength: the threshold
     theta of the strength of connection (|a_ij| >= theta sqrt(a_ii a_jj)); aggregates
     grow along the strong couplings only, so theta = 0 on the wide MPS stencil (some 28
     neighbours a row) makes aggregates of about 30 particles, a coarse level too coarse
-    for the V-cycle to help much.
+    for the V-cycle to help much. Every level is stored in single precision (the cycle
+    is memory-bound and only preconditions).
     """
 
     omega = 2.0 / 3.0
 
-    def __init__(self, A, sweeps: int = 1, strength: float = 0.0):
+    def __init__(self, A, strength: float = 0.0):
         matrices, prolongators = smoothed_aggregation(A, strength)
         self.size = A.shape[0]
-        self.sweeps = sweeps
-        # single-precision values: the cycle is memory-bound and only preconditions (CG
-        # itself runs in double precision on the exact matrix)
-        self.A = [_Csr(M, np.float32) for M in matrices]
-        self.P = [_Csr(P, np.float32) for P in prolongators]
-        self.R = [_Csr(P.T, np.float32) for P in prolongators]
-        self.inv_diag = [1.0 / M.diagonal() for M in matrices]
+        self.A = [SplitMatrix.from_scipy(M) for M in matrices]
+        self.P = [_Csr(P) for P in prolongators]
+        self.R = [_Csr(P.T) for P in prolongators]
         # the coarsest level solved exactly (a pseudo-inverse: symmetric, so through eigh)
         w, V = np.linalg.eigh(matrices[-1].toarray())
         keep = np.abs(w) > 1e-12 * np.abs(w).max()
         self.coarse_inv = (V[:, keep] / w[keep]) @ V[:, keep].T
         self.levels = len(matrices)
 
-    def _cycle(self, level: int, b):
+    def _cycle(self, level: int, A: SplitMatrix, b):
         if level == self.levels - 1:
             return self.coarse_inv @ b
-        A, D = self.A[level], self.inv_diag[level]
-        x = self.omega * D * b
-        tmp = np.empty_like(b)
-        for _ in range(self.sweeps - 1):
-            jacobi_sweep(A.indptr, A.indices, A.data, D, self.omega, b, x, tmp)
-            x, tmp = tmp, x
-        r = np.empty_like(b)
-        residual(A.indptr, A.indices, A.data, b, x, r)
-        x += self.P[level].matvec(self._cycle(level + 1, self.R[level].matvec(r)))
-        for _ in range(self.sweeps):
-            jacobi_sweep(A.indptr, A.indices, A.data, D, self.omega, b, x, tmp)
-            x, tmp = tmp, x
-        return x
+        x, r, out = np.empty_like(b), np.empty_like(b), np.empty_like(b)
+        split_smooth_from_zero(A.diag, A.indptr, A.indices, A.data, self.omega, b / A.diag, x, r)
+        R, P = self.R[level], self.P[level]
+        coarse = self._cycle(level + 1, self.A[level + 1], R.matvec(r))
+        csr_matvec_add(P.indptr, P.indices, P.data, coarse, x)
+        split_jacobi(A.diag, A.indptr, A.indices, A.data, self.omega, b, x, out)
+        return out
 
-    def __call__(self, r):
-        return self._cycle(0, r)
+    def __call__(self, r, fine: SplitMatrix | None = None):
+        """The V-cycle applied to r; fine: the finest level's matrix for the smoothing
+        (the system being solved; by default the one the hierarchy was built from)."""
+        return self._cycle(0, self.A[0] if fine is None else fine, r)
 
 
-def pcg(A: _Csr, b, x0, precondition, rtol: float, max_iterations: int):
+def pcg(A: SplitMatrix, b, x0, precondition, rtol: float, max_iterations: int):
     """Preconditioned conjugate gradients to ||b - A x|| <= rtol ||b||.
 
     Returns (x, iterations, relative residual, converged)."""
     nb = float(np.linalg.norm(b))
     x = x0.copy()
     r = np.empty_like(b)
-    residual(A.indptr, A.indices, A.data, b, x, r)
+    split_residual(A.diag, A.indptr, A.indices, A.data, b, x, r)
     target = rtol * nb
     rn = float(np.linalg.norm(r))
     if rn <= target:
@@ -328,8 +356,7 @@ def pcg(A: _Csr, b, x0, precondition, rtol: float, max_iterations: int):
     rz = dot(r, z)
     Ap = np.empty_like(b)
     for k in range(1, max_iterations + 1):
-        csr_matvec(A.indptr, A.indices, A.data, p, Ap)
-        alpha = rz / dot(p, Ap)
+        alpha = rz / split_matvec_dot(A.diag, A.indptr, A.indices, A.data, p, Ap)
         rn = math.sqrt(cg_step(alpha, p, Ap, x, r))
         if rn <= target:
             return x, k, rn / nb, True
@@ -381,24 +408,27 @@ class PressureSolver:
         return x0
 
     def solve(self, A, b, x0) -> SolveResult:
-        """Solve A p = b from the warm start x0; raise PressureSolveError if it fails."""
+        """Solve A p = b from the warm start x0; raise PressureSolveError if it fails.
+        A: a SplitMatrix (assemble_ppe's) or a scipy sparse matrix."""
+        if not isinstance(A, SplitMatrix):
+            A = SplitMatrix.from_scipy(A)
         nb = float(np.linalg.norm(b))
         if A.shape[0] == 0 or nb == 0.0:
             return SolveResult(np.zeros(A.shape[0]), 0, 0.0)
         if self.method == "direct":
-            x = spla.spsolve(A.tocsc(), b, permc_spec="MMD_AT_PLUS_A")
-            return SolveResult(x, 1, float(np.linalg.norm(b - A @ x) / nb))
-        Ac = _Csr(A)
+            S = A.to_scipy()
+            x = spla.spsolve(S.tocsc(), b, permc_spec="MMD_AT_PLUS_A")
+            return SolveResult(x, 1, float(np.linalg.norm(b - S @ x) / nb))
         x0 = self.guess(x0)
         if self.method == "cg_jacobi":
-            inv_diag = 1.0 / A.diagonal()
-            x, it, res, ok = pcg(Ac, b, x0, lambda r: inv_diag * r, self.rtol, self.max_iterations)
+            x, it, res, ok = pcg(A, b, x0, lambda r: r / A.diag, self.rtol, self.max_iterations)
         else:
             fresh = self.preconditioner is None or self.preconditioner.size != A.shape[0]
             if fresh:
-                self.preconditioner = AMGPreconditioner(A, strength=self.amg_strength)
+                self.preconditioner = AMGPreconditioner(A.to_scipy(), strength=self.amg_strength)
                 self.builds += 1
-            x, it, res, ok = pcg(Ac, b, x0, self.preconditioner, self.rtol, self.max_iterations)
+            M = self.preconditioner
+            x, it, res, ok = pcg(A, b, x0, lambda r: M(r, A), self.rtol, self.max_iterations)
             if fresh:
                 self.fresh_iterations = it
             elif it > self.rebuild_factor * max(self.fresh_iterations, 5):

@@ -103,7 +103,7 @@ def advance(s: Particles, scheme: Scheme, model: Model, nlist: NeighborList,
                        lap.hydrostatic, model.spacing_m, None if virtual is None else virtual.laplacian_a)
     solved = ppe.unknown >= 0
     timer.lap("assembly")
-    result = solver.solve(ppe.A, ppe.b, s.pressure_Pa[solved])
+    result = solver.solve(ppe.matrix, ppe.b, s.pressure_Pa[solved])
     s.pressure_Pa = np.zeros(s.count)
     s.pressure_Pa[solved] = result.pressure
     if lap.clamp_negative:

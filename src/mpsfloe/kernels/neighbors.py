@@ -123,7 +123,7 @@ class NeighborList:
         self.ncx = max(int(np.ceil(extent_m[0] / radius_m)), 1)
         self.ncy = max(int(np.ceil(extent_m[1] / radius_m)), 1)
         self.ptr = np.zeros(1, np.int64)
-        self.idx = np.zeros(0, np.int64)
+        self.idx = np.zeros(0, np.int32)   # 32 bits: every kernel streams it
         self.pos_at_build_m = np.zeros((0, 2))
         self.builds = 0
 
@@ -137,7 +137,7 @@ class NeighborList:
         counts = _count(pos_m, cell, start, order, self.ncx, self.ncy, r2)
         ptr = np.zeros(pos_m.shape[0] + 1, np.int64)
         np.cumsum(counts, out=ptr[1:])
-        idx = np.empty(ptr[-1], np.int64)
+        idx = np.empty(ptr[-1], np.int32)
         _fill(pos_m, cell, start, order, self.ncx, self.ncy, r2, ptr, idx)
         self.ptr, self.idx = ptr, idx
         self.pos_at_build_m = pos_m.copy()
