@@ -2,19 +2,21 @@
 small kernels of the step (collision, neighbourhood minimum, viscous term, SPS strain rate)."""
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 from mpsfloe.config import load_case
 from mpsfloe.kernels.collision import collide, dynamic_stabilisation
 from mpsfloe.kernels.neighbors import NeighborList
 from mpsfloe.kernels.operators import (lattice_constants, neighborhood_minimum, number_density,
                                        strain_rate_magnitude, viscous_gravity_acceleration, weight)
-from mpsfloe.pressure import AMGPreconditioner, PressureSolver, assemble_ppe, pcg, smoothed_aggregation
+from mpsfloe.pressure import (AMGPreconditioner, PressureSolver, _coarse_inverse, assemble_ppe, pcg,
+                              smoothed_aggregation)
 from mpsfloe.simulation import Simulation
 from mpsfloe.state import (DUMMY, FACING, FLUID, INFLOW_WALL, MOVES, THIN_WALL, UNKNOWN, WALL,
                            Particles, roles)
 
 
-def _system(case_name, overrides=(), dt_s=1e-3):
+def _system(case_name, overrides=(), dt_s=1e-3, smoother_radius_m=np.inf):
     """A case's PPE at its start: (simulation, roles, PPE)."""
     case, _ = load_case(case_name, list(overrides))
     sim = Simulation(case)
@@ -26,7 +28,7 @@ def _system(case_name, overrides=(), dt_s=1e-3):
     ppe = assemble_ppe(s, role, surface, sc.source.rhs(s, role, nl, dt_s), nl.ptr, nl.idx, lap.re_m,
                        lap.code, lap.scale, lap.compressibility_1_Pa / dt_s ** 2,
                        m.fluid_density_kg_m3, m.gravity_m_s2, np.zeros((3, 2)), lap.hydrostatic,
-                       m.spacing_m)
+                       m.spacing_m, smoother_radius_m=smoother_radius_m)
     return sim, role, ppe
 
 
@@ -120,8 +122,44 @@ def test_strength_threshold_halves_the_iterations_on_an_mps_ppe():
     for theta in (0.0, 0.05):
         M = AMGPreconditioner(ppe.A, strength=theta)
         assert M.levels >= 2
-        iterations[theta] = pcg(ppe.matrix, ppe.b, np.zeros(ppe.A.shape[0]), M, 1e-8, 500)[1]
+        iterations[theta] = pcg(ppe.matrix, ppe.b, np.zeros(ppe.A.shape[0]), lambda r: M(r, ppe.matrix),
+                                1e-8, 500)[1]
     assert iterations[0.05] <= 0.75 * iterations[0.0]
+
+
+def test_sparsified_smoother_keeps_the_near_pairs_and_the_row_sums():
+    """PPE.smoother (solver.smoother_radius_d = 1.5): symmetric, only the pairs closer than
+    1.5 d off the diagonal (of the 28 couplings of an interior row, the nearest 8), every
+    row summing to the system's row; CG preconditioned through it reaches the same
+    pressure as the direct solve."""
+    d = 0.01
+    sim, _, ppe = _system("sloshing", smoother_radius_m=1.5 * d)
+    A, S = ppe.A, ppe.smoother.to_scipy()
+    assert abs(S - S.T).max() == 0.0
+    np.testing.assert_allclose(np.asarray(S.sum(axis=1)).ravel(), np.asarray(A.sum(axis=1)).ravel(),
+                               rtol=0, atol=1e-9 * A.diagonal().max())
+    off = (S - sp.diags(S.diagonal())).tocoo()
+    particle = np.flatnonzero(ppe.unknown >= 0)
+    pos = sim.particles.pos_m
+    r = np.hypot(*(pos[particle[off.row]] - pos[particle[off.col]]).T)
+    assert r.max() < 1.5 * d
+    per_row = np.diff(S.indptr) - 1
+    assert np.median(per_row[per_row > 0]) == 8
+    direct = PressureSolver("direct", 1e-10, 1).solve(ppe.matrix, ppe.b, np.zeros(A.shape[0])).pressure
+    solver = PressureSolver("cg_amg", 1e-10, 500, amg_strength=0.05)
+    p = solver.solve(ppe.matrix, ppe.b, np.zeros(A.shape[0]), ppe.smoother).pressure
+    assert np.abs(p - direct).max() < 1e-7 * np.abs(direct).max()
+
+
+def test_coarse_inverse_of_a_semi_definite_level_is_its_pseudo_inverse():
+    """A closed box full of fluid without compressibility has a singular PPE (the constant
+    in its null space): the coarsest level is inverted through its pseudo-inverse."""
+    import pyamg
+    L = pyamg.gallery.poisson((6, 6), format="csr").toarray()
+    L -= np.diag(L.sum(axis=1))   # the Neumann Laplacian: rows sum to zero
+    np.testing.assert_allclose(_coarse_inverse(L), np.linalg.pinv(L), atol=1e-12)
+    spd = L + np.eye(36)
+    np.testing.assert_allclose(_coarse_inverse(spd), np.linalg.inv(spd), atol=1e-12)
 
 
 def test_extrapolated_guess_is_linear_in_the_last_two_solutions_and_forgotten_at_a_rebuild(tank):

@@ -8,11 +8,26 @@ Thread settings are made before numpy and numba load:
   (OMP_WAIT_POLICY = PASSIVE) costs a wake-up of about 40 us per parallel loop; the
   CG solve runs some 200 short loops a step, and a dam-break step at d = 2.5 mm took
   85 ms instead of 71 ms. A longer spin gains nothing more (measured on 2 cores).
+- glibc's malloc keeps freed memory for the next allocation (trim threshold 512 MiB,
+  mmap threshold 32 MiB, its largest): a step allocates some 50 MB of arrays (the PPE's
+  slots, its matrices, the V-cycle's vectors), and by default each large one is a fresh
+  mmap whose pages fault in one by one (2.5 ms for the PPE's 8.5 MB of slots at
+  d = 2.5 mm, measured; 0.04 ms from the kept heap).
 """
+import ctypes
 import os
+import sys
 
 for _var, _value in (("OPENBLAS_NUM_THREADS", "1"), ("MKL_NUM_THREADS", "1"),
                      ("GOMP_SPINCOUNT", "30000")):
     os.environ.setdefault(_var, _value)
+
+if sys.platform.startswith("linux"):
+    try:
+        _libc = ctypes.CDLL("libc.so.6")
+        _libc.mallopt(-1, 512 << 20)   # M_TRIM_THRESHOLD
+        _libc.mallopt(-3, 32 << 20)    # M_MMAP_THRESHOLD
+    except OSError:                    # not glibc (musl): its defaults stay
+        pass
 
 __version__ = "0.1.0"

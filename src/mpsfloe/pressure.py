@@ -41,6 +41,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit, prange
 
+from mpsfloe.kernels import FASTMATH
 from mpsfloe.kernels.operators import laplacian_coefficient
 from mpsfloe.kernels.sparse import (cg_direction, cg_step, csr_matvec, csr_matvec_add, dot, split_jacobi,
                                     split_matvec, split_matvec_dot, split_residual,
@@ -84,24 +85,31 @@ def is_row_neighbour(i, j, role, unknown, surface, pos_m, normal_m, re_m, behind
     return coupled(i, j, role, pos_m, normal_m, behind_m)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def _fill_rows(pos_m, density, role, normal_m, mover, unknown, surface, ptr, idx, re_m, behind_m,
                model, scale, diag_extra, virtual_a, fluid_density, g_x, g_y, wall_acc, hydrostatic,
-               slot_cols, slot_vals, counts, diag, wall_source):
+               near_m, slot_cols, slot_vals, counts, diag, near_cols, near_vals, near_counts, near_diag,
+               wall_source):
     """Row u of every unknown i, written into i's slots of the neighbour list
     (slot_cols/slot_vals[ptr[i]:], counts[u] of them): the off-diagonal columns in
     ascending order with their values -c_ij, c_ij rounded to single precision first and
     the diagonal diag[u] summed from the rounded values (so each row of the stored
     Laplacian still sums to its Dirichlet and compressibility terms exactly);
     wall_source[u] the extrapolated dummies' known part (module docstring); virtual_a[i]
-    (or length 0: none) the coefficient of a virtual neighbour held at p = 0."""
+    (or length 0: none) the coefficient of a virtual neighbour held at p = 0.
+    With near_m > 0, the same row of the smoother's matrix (near_*): the couplings of the
+    pairs closer than near_m, the others' c_ij taken off its diagonal, so its rows keep
+    the system's row sums (PressureSolver: the sparsified smoother)."""
     n = pos_m.shape[0]
+    near2 = near_m * near_m
     for i in prange(n):
         u = unknown[i]
         if u < 0:
             continue
         c = ptr[i]
+        cn = ptr[i]
         d = diag_extra
+        lumped = 0.0
         if virtual_a.shape[0] > 0:
             d += virtual_a[i] / density[i]
         extra = 0.0
@@ -111,7 +119,8 @@ def _fill_rows(pos_m, density, role, normal_m, mover, unknown, surface, ptr, idx
                 continue
             dx = pos_m[j, 0] - pos_m[i, 0]
             dy = pos_m[j, 1] - pos_m[i, 1]
-            a = scale * laplacian_coefficient(model, np.sqrt(dx * dx + dy * dy), re_m)
+            r2 = dx * dx + dy * dy
+            a = scale * laplacian_coefficient(model, np.sqrt(r2), re_m)
             if a == 0.0:
                 continue
             if (role[j] & EXTRAPOLATED) != 0 or not coupled(i, j, role, pos_m, normal_m, behind_m):
@@ -129,8 +138,20 @@ def _fill_rows(pos_m, density, role, normal_m, mover, unknown, surface, ptr, idx
                 slot_cols[c] = unknown[j]
                 slot_vals[c] = -cij
                 c += 1
+                if near_m > 0.0:
+                    if r2 < near2:
+                        near_cols[cn] = unknown[j]
+                        near_vals[cn] = -cij
+                        cn += 1
+                    else:
+                        lumped += cij
+        if d <= 0.0:
+            d = 1.0   # a row coupled to nothing (a lone surface particle): p = b = 0
         counts[u] = c - ptr[i]
-        diag[u] = d if d > 0.0 else 1.0   # a row coupled to nothing (a lone surface particle): p = b = 0
+        diag[u] = d
+        if near_m > 0.0:
+            near_counts[u] = cn - ptr[i]
+            near_diag[u] = d - lumped
         wall_source[u] = extra
 
 
@@ -142,6 +163,15 @@ def _compact(slot_cols, slot_vals, ptr, particle, indptr, indices, data):
         for k in range(indptr[u + 1] - indptr[u]):
             indices[indptr[u] + k] = slot_cols[src + k]
             data[indptr[u] + k] = slot_vals[src + k]
+
+
+def _compacted(diag, counts, slot_cols, slot_vals, ptr, particle) -> "SplitMatrix":
+    indptr = np.zeros(diag.shape[0] + 1, np.int32)
+    np.cumsum(counts, out=indptr[1:])
+    indices = np.empty(indptr[-1], np.int32)
+    data = np.empty(indptr[-1], np.float32)
+    _compact(slot_cols, slot_vals, ptr, particle, indptr, indices, data)
+    return SplitMatrix(diag, indptr, indices, data)
 
 
 @dataclass
@@ -182,11 +212,13 @@ class SplitMatrix:
 @dataclass
 class PPE:
     """One assembled system: A p = b over the unknowns; unknown[i] is particle i's row
-    (-1 for a dummy); surface the particles held at p = 0."""
+    (-1 for a dummy); surface the particles held at p = 0; smoother the matrix the
+    V-cycle smooths with on the finest level (`matrix` itself, or its sparsified form)."""
     matrix: SplitMatrix
     b: np.ndarray
     unknown: np.ndarray
     surface: np.ndarray
+    smoother: SplitMatrix
 
     @property
     def A(self) -> sp.csr_matrix:
@@ -196,7 +228,8 @@ class PPE:
 
 def assemble_ppe(s, role, surface, source, ptr, idx, re_m: float, model: int, scale: float,
                  diag_extra: float, fluid_density_kg_m3: float, gravity_m_s2, wall_acc_m_s2,
-                 hydrostatic: bool, spacing_m: float, virtual_a: np.ndarray | None = None) -> PPE:
+                 hydrostatic: bool, spacing_m: float, virtual_a: np.ndarray | None = None,
+                 smoother_radius_m: float = math.inf) -> PPE:
     """Build the PPE (module docstring) in one pass over the neighbour list.
 
     Every particle with an UNKNOWN role has a row, so the system keeps its size and
@@ -207,32 +240,35 @@ def assemble_ppe(s, role, surface, source, ptr, idx, re_m: float, model: int, sc
     factor (scheme.py); wall_acc_m_s2: (movers, 2) the acceleration of each moving
     boundary (state.MOVER_* rows), for its dummies' extrapolation; virtual_a: (N,) the
     pair coefficient a of each particle's virtual neighbour at p = 0 (scheme.py: space
-    potential particles; c = a / rho_i on the diagonal), or None for none.
+    potential particles; c = a / rho_i on the diagonal), or None for none;
+    smoother_radius_m: below re_m, the smoother's matrix keeps only the pairs closer
+    than this (PPE.smoother; _fill_rows).
     """
     solved = (role & UNKNOWN) != 0
     particle = np.flatnonzero(solved)
     unknown = np.full(role.shape[0], -1, np.int64)
     nu = particle.shape[0]
     unknown[particle] = np.arange(nu)
-    slot_cols = np.empty(idx.shape[0], np.int32)
-    slot_vals = np.empty(idx.shape[0], np.float32)
-    counts = np.empty(nu, np.int64)
-    diag = np.empty(nu)
+    sparsified = smoother_radius_m < re_m
+    slots = idx.shape[0]
+    slot_cols, slot_vals = np.empty(slots, np.int32), np.empty(slots, np.float32)
+    near_cols = np.empty(slots if sparsified else 0, np.int32)
+    near_vals = np.empty(slots if sparsified else 0, np.float32)
+    counts, near_counts = np.empty(nu, np.int64), np.empty(nu if sparsified else 0, np.int64)
+    diag, near_diag = np.empty(nu), np.empty(nu if sparsified else 0)
     wall_source = np.empty(nu)
     if virtual_a is None:
         virtual_a = np.zeros(0)
     _fill_rows(s.pos_m, s.density_kg_m3, role, s.normal_m, s.mover, unknown, surface, ptr, idx,
                re_m, BEHIND_FACE_D * spacing_m, model, scale, diag_extra, virtual_a, fluid_density_kg_m3,
-               gravity_m_s2[0], gravity_m_s2[1], wall_acc_m_s2, hydrostatic, slot_cols, slot_vals,
-               counts, diag, wall_source)
-    indptr = np.zeros(nu + 1, np.int32)
-    np.cumsum(counts, out=indptr[1:])
-    indices = np.empty(indptr[-1], np.int32)
-    data = np.empty(indptr[-1], np.float32)
-    _compact(slot_cols, slot_vals, ptr, particle, indptr, indices, data)
+               gravity_m_s2[0], gravity_m_s2[1], wall_acc_m_s2, hydrostatic,
+               smoother_radius_m if sparsified else 0.0, slot_cols, slot_vals, counts, diag,
+               near_cols, near_vals, near_counts, near_diag, wall_source)
+    matrix = _compacted(diag, counts, slot_cols, slot_vals, ptr, particle)
+    smoother = _compacted(near_diag, near_counts, near_cols, near_vals, ptr, particle) if sparsified else matrix
     inner = ~surface[solved]
     b = np.where(inner, source[solved] + wall_source, 0.0)
-    return PPE(SplitMatrix(diag, indptr, indices, data), b, unknown, surface)
+    return PPE(matrix, b, unknown, surface, smoother)
 
 
 @dataclass
@@ -313,13 +349,12 @@ class AMGPreconditioner:
     def __init__(self, A, strength: float = 0.0):
         matrices, prolongators = smoothed_aggregation(A, strength)
         self.size = A.shape[0]
-        self.A = [SplitMatrix.from_scipy(M) for M in matrices]
+        # the finest level smooths with the matrix passed to each call; the coarser ones
+        # are kept
+        self.A = [None, *(SplitMatrix.from_scipy(M) for M in matrices[1:])]
         self.P = [_Csr(P) for P in prolongators]
         self.R = [_Csr(P.T) for P in prolongators]
-        # the coarsest level solved exactly (a pseudo-inverse: symmetric, so through eigh)
-        w, V = np.linalg.eigh(matrices[-1].toarray())
-        keep = np.abs(w) > 1e-12 * np.abs(w).max()
-        self.coarse_inv = (V[:, keep] / w[keep]) @ V[:, keep].T
+        self.coarse_inv = _coarse_inverse(matrices[-1].toarray())
         self.levels = len(matrices)
 
     def _cycle(self, level: int, A: SplitMatrix, b):
@@ -333,10 +368,27 @@ class AMGPreconditioner:
         split_jacobi(A.diag, A.indptr, A.indices, A.data, self.omega, b, x, out)
         return out
 
-    def __call__(self, r, fine: SplitMatrix | None = None):
+    def __call__(self, r, fine: SplitMatrix):
         """The V-cycle applied to r; fine: the finest level's matrix for the smoothing
-        (the system being solved; by default the one the hierarchy was built from)."""
-        return self._cycle(0, self.A[0] if fine is None else fine, r)
+        (the system being solved, or its sparsified smoother: PPE.smoother)."""
+        return self._cycle(0, fine, r)
+
+
+def _coarse_inverse(A):
+    """The inverse of the coarsest level's (dense, symmetric) matrix: through Cholesky,
+    or where it is only semi-definite (no Dirichlet row and no compressibility: a closed
+    box full of fluid) its pseudo-inverse."""
+    try:
+        L = np.linalg.cholesky(A)
+        pivots = np.diag(L) ** 2
+        if pivots.min() > 1e-10 * pivots.max():   # round-off lets a singular one through
+            L_inv = np.linalg.inv(L)
+            return L_inv.T @ L_inv
+    except np.linalg.LinAlgError:
+        pass
+    w, V = np.linalg.eigh(A)
+    keep = np.abs(w) > 1e-12 * np.abs(w).max()
+    return (V[:, keep] / w[keep]) @ V[:, keep].T
 
 
 def pcg(A: SplitMatrix, b, x0, precondition, rtol: float, max_iterations: int):
@@ -380,12 +432,14 @@ class PressureSolver:
     """
 
     def __init__(self, method: str, rtol: float, max_iterations: int, rebuild_factor: float = 2.0,
-                 initial_guess: str = "previous", amg_strength: float = 0.0):
+                 initial_guess: str = "previous", amg_strength: float = 0.0,
+                 smoother_radius_m: float = math.inf):
         if method not in ("cg_amg", "cg_jacobi", "direct"):
             raise ValueError(f"unknown solver method {method!r}")
         self.method = method
         self.initial_guess = initial_guess
         self.amg_strength = amg_strength
+        self.smoother_radius_m = smoother_radius_m   # assemble_ppe's smoother_radius_m
         self.history: list[np.ndarray] = []   # "extrapolated": the last two solutions since invalidate()
         self.rtol = rtol
         self.max_iterations = max_iterations
@@ -407,11 +461,13 @@ class PressureSolver:
             return 2.0 * self.history[1] - self.history[0]
         return x0
 
-    def solve(self, A, b, x0) -> SolveResult:
+    def solve(self, A, b, x0, smoother: SplitMatrix | None = None) -> SolveResult:
         """Solve A p = b from the warm start x0; raise PressureSolveError if it fails.
-        A: a SplitMatrix (assemble_ppe's) or a scipy sparse matrix."""
+        A: a SplitMatrix (assemble_ppe's) or a scipy sparse matrix; smoother: the matrix
+        the V-cycle smooths with on its finest level (PPE.smoother; by default A)."""
         if not isinstance(A, SplitMatrix):
             A = SplitMatrix.from_scipy(A)
+        fine = A if smoother is None else smoother
         nb = float(np.linalg.norm(b))
         if A.shape[0] == 0 or nb == 0.0:
             return SolveResult(np.zeros(A.shape[0]), 0, 0.0)
@@ -428,7 +484,7 @@ class PressureSolver:
                 self.preconditioner = AMGPreconditioner(A.to_scipy(), strength=self.amg_strength)
                 self.builds += 1
             M = self.preconditioner
-            x, it, res, ok = pcg(A, b, x0, lambda r: M(r, A), self.rtol, self.max_iterations)
+            x, it, res, ok = pcg(A, b, x0, lambda r: M(r, fine), self.rtol, self.max_iterations)
             if fresh:
                 self.fresh_iterations = it
             elif it > self.rebuild_factor * max(self.fresh_iterations, 5):

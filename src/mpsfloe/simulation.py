@@ -108,7 +108,8 @@ class Simulation:
                                                        self.nlist.idx, self.model.re_nd_m)
         self.solver = PressureSolver(case.solver.method, case.solver.relative_tolerance,
                                      case.solver.max_iterations, initial_guess=case.solver.initial_guess,
-                                     amg_strength=case.solver.amg_strength)
+                                     amg_strength=case.solver.amg_strength,
+                                     smoother_radius_m=case.solver.smoother_radius_d * case.particles.spacing_m)
         self.watchdog = Watchdog(case, self.geometry, self.bodies.names,
                                  expected_speed_m_s(case, self.paddle, self.inflow,
                                                     float(np.hypot(*self.particles.vel_m_s.T).max())))

@@ -100,10 +100,11 @@ def advance(s: Particles, scheme: Scheme, model: Model, nlist: NeighborList,
     ppe = assemble_ppe(s, role, surface, source, nlist.ptr, nlist.idx, lap.re_m, lap.code, lap.scale,
                        lap.compressibility_1_Pa / dt_s ** 2, model.fluid_density_kg_m3,
                        model.gravity_m_s2, np.zeros((3, 2)) if wall_acc_m_s2 is None else wall_acc_m_s2,
-                       lap.hydrostatic, model.spacing_m, None if virtual is None else virtual.laplacian_a)
+                       lap.hydrostatic, model.spacing_m, None if virtual is None else virtual.laplacian_a,
+                       solver.smoother_radius_m)
     solved = ppe.unknown >= 0
     timer.lap("assembly")
-    result = solver.solve(ppe.matrix, ppe.b, s.pressure_Pa[solved])
+    result = solver.solve(ppe.matrix, ppe.b, s.pressure_Pa[solved], ppe.smoother)
     s.pressure_Pa = np.zeros(s.count)
     s.pressure_Pa[solved] = result.pressure
     if lap.clamp_negative:

@@ -125,12 +125,18 @@ class SolverCfg(Strict):
     amg_strength: the AMG's strength threshold theta (pressure.AMGPreconditioner): a
     coupling a_ij is strong when |a_ij| >= theta sqrt(a_ii a_jj). 0.05 keeps the nearest
     eight lattice neighbours of the standard Laplacian (re = 3.1 d), and CG needs about
-    half the iterations of theta = 0 (every neighbour strong; README, Performance)."""
+    half the iterations of theta = 0 (every neighbour strong; README, Performance).
+    smoother_radius_d: the V-cycle smooths the finest level with the couplings of the
+    pairs closer than this many spacings only (the others lumped into the diagonal, so
+    the rows keep their sums; CG itself solves the full system): 1.5 keeps the nearest
+    eight lattice neighbours of the 28, which makes a cycle a third cheaper for about one
+    more iteration. At or above mps.radius_laplacian_d the smoother is the full matrix."""
     method: Literal["cg_amg", "cg_jacobi", "direct"] = "cg_amg"
     relative_tolerance: Annotated[float, Field(strict=True, gt=0, lt=1)] = 1.0e-5
     max_iterations: Annotated[int, Field(strict=True, ge=1)] = 2000
     initial_guess: Literal["previous", "extrapolated"] = "previous"
     amg_strength: Annotated[float, Field(strict=True, ge=0, lt=1)] = 0.05
+    smoother_radius_d: Annotated[float, Field(strict=True, gt=1, le=6)] = 1.5
 
 
 class TimeCfg(Strict):

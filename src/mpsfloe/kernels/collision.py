@@ -10,10 +10,11 @@ does), so the kernel is parallel-safe and deterministic.
 import numpy as np
 from numba import njit, prange
 
+from mpsfloe.kernels import FASTMATH
 from mpsfloe.state import MOVES
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def collide(pos_m, vel_m_s, density_kg_m3, role, body, ptr, idx, distance_m, restitution):
     """Return the velocities after the collision step (particles that MOVE only).
 
@@ -53,7 +54,7 @@ def collide(pos_m, vel_m_s, density_kg_m3, role, body, ptr, idx, distance_m, res
     return out
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def dynamic_stabilisation(pos_m, density_kg_m3, role, body, ptr, idx, distance_m):
     """Return the displacement dr_i of the dynamic stabilisation (DS; Tsuruta, Khayyer &
     Gotoh 2013, Comput. Fluids 82: 158) for the particles that MOVE:

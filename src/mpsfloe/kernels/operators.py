@@ -7,6 +7,7 @@ Radii are in metres; lambda_m2 is the Laplacian model's lambda in m^2.
 import numpy as np
 from numba import njit, prange
 
+from mpsfloe.kernels import FASTMATH
 from mpsfloe.state import GRADIENT, MOVES
 
 LAPLACIAN_STANDARD, LAPLACIAN_HIGHER_ORDER = 0, 1
@@ -69,7 +70,7 @@ def lattice_laplacian_density(model: int, re_m: float, spacing_m: float) -> floa
     return float((re_m / r_m - 1.0).sum())
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def space_potential_particles(pos_m, deficient, ptr, idx, model, re_lap_m, lap0):
     """The space potential particles (SPP) of Tsuruta, Khayyer & Gotoh (2015, Int. J.
     Comput. Fluid Dyn. 29: 100) as the PPE sees them: every `deficient` particle i
@@ -95,7 +96,7 @@ def space_potential_particles(pos_m, deficient, ptr, idx, model, re_lap_m, lap0)
     return lap_s
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def space_potential_extrapolated(pos_m, deficient, ptr, idx, model, re_lap_m, lap0, spacing_m):
     """The SPP coefficient when the missing neighbours carry the pressure extrapolated
     linearly from p_i to zero at the free surface, not p = 0 at their own sites.
@@ -154,7 +155,7 @@ def space_potential_extrapolated(pos_m, deficient, ptr, idx, model, re_lap_m, la
     return lap_s
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def number_density(pos_m, ptr, idx, re_m):
     """n_i = sum_{j != i} w(|r_j - r_i|) over every particle, dummies included (eq. 5)."""
     n = pos_m.shape[0]
@@ -170,7 +171,7 @@ def number_density(pos_m, ptr, idx, re_m):
     return out
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def laplacian_scalar(pos_m, phi, ptr, idx, re_m, n0, lambda_m2):
     """<lap phi>_i = 2D / (lambda n0) sum_j (phi_j - phi_i) w_ij (eq. 3), D = 2."""
     n = pos_m.shape[0]
@@ -187,7 +188,7 @@ def laplacian_scalar(pos_m, phi, ptr, idx, re_m, n0, lambda_m2):
     return out
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def gradient_scalar(pos_m, phi, phi_ref, ptr, idx, re_m, n0, role, corrected):
     """<grad phi>_i = D/n0 sum_j (phi_j - phi_ref_i) r_ij w_ij / |r_ij|^2 (eq. 2, with D).
 
@@ -238,7 +239,7 @@ def gradient_scalar(pos_m, phi, phi_ref, ptr, idx, re_m, n0, role, corrected):
     return out
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def neighborhood_minimum(pos_m, phi, ptr, idx, re_m, role):
     """min(phi_i, phi_j over the GRADIENT-role neighbours within re)."""
     n = pos_m.shape[0]
@@ -257,7 +258,7 @@ def neighborhood_minimum(pos_m, phi, ptr, idx, re_m, role):
     return out
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def viscous_gravity_acceleration(pos_m, vel_m_s, role, body, ptr, idx, re_m, n0, lambda_m2,
                                  nu_m2_s, nu_t_m2_s, g_x, g_y):
     """a_i = (nu + nu_t,i) <lap u>_i + g for the particles that MOVE (the explicit part of
@@ -308,7 +309,7 @@ def strain_rate_magnitude(pos_m, vel_m_s, role, body, ptr, idx, re_m, n0):
     return out
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def divergence_vector(pos_m, vel_m_s, ptr, idx, re_m, n0, role):
     """<div u>_i = D/n0 sum_j (u_j - u_i) . r_ij w_ij / |r_ij|^2 (the MPS divergence model),
     over the GRADIENT-role particles and neighbours (zero for dummies)."""
@@ -334,7 +335,7 @@ def divergence_vector(pos_m, vel_m_s, ptr, idx, re_m, n0, role):
     return out
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def number_density_rate(pos_m, vel_m_s, ptr, idx, re_m, role):
     """Dn/Dt_i = sum_j (dw/dr)(dr_ij/dt) = -sum_j re (r_ij . u_ij) / r^3, the exact time
     derivative of the number density for w = re/r - 1 (Khayyer & Gotoh 2009, the
