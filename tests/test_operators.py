@@ -270,3 +270,29 @@ def test_gradients_of_the_hydrostatic_field_under_a_free_surface():
         assert np.abs(ratio[(depth_d >= 1) & (depth_d <= 10)] - 1.0).max() < 0.01
         assert ratio[depth_d == 0][0] == pytest.approx(0.5, abs=0.01)
     assert np.abs(anti[column, 1][(depth_d >= 1) & (depth_d <= 10)] / -9810.0 - 1.0).max() < 1e-9
+
+
+def test_gradient_from_minimum_is_the_gradient_of_the_neighbourhood_minimum():
+    """The fused kernel (the neighbourhood minimum found in the gradient's own pass) gives
+    gradient_scalar with neighborhood_minimum as its reference, on a jittered lattice
+    with and without the corrective matrix, and with the space potential floor p^ <= 0
+    where it is asked for."""
+    from mpsfloe.kernels.operators import gradient_from_minimum, neighborhood_minimum
+    d = 0.01
+    pos, c, nl = _lattice(d)
+    rng = np.random.default_rng(5)
+    pos = pos + rng.uniform(-0.15, 0.15, pos.shape) * d
+    nl.build(pos)
+    role = roles(np.full(len(pos), FLUID, np.int8))
+    n0, _ = lattice_constants(2.1)
+    p = 1000.0 + 200.0 * rng.normal(size=len(pos))
+    floor = rng.random(len(pos)) < 0.1
+    pmin = neighborhood_minimum(pos, p, nl.ptr, nl.idx, 2.1 * d, role)
+    for corrected in (False, True):
+        ref = gradient_scalar(pos, p, pmin, nl.ptr, nl.idx, 2.1 * d, n0, role, corrected)
+        got = gradient_from_minimum(pos, p, nl.ptr, nl.idx, 2.1 * d, n0, role, corrected, np.zeros(0, bool))
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    ref = gradient_scalar(pos, p, np.where(floor, np.minimum(pmin, 0.0), pmin), nl.ptr, nl.idx, 2.1 * d, n0,
+                          role, False)
+    got = gradient_from_minimum(pos, p, nl.ptr, nl.idx, 2.1 * d, n0, role, False, floor)
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())

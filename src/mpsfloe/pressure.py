@@ -102,6 +102,7 @@ def _fill_rows(pos_m, density, role, normal_m, mover, unknown, surface, ptr, idx
     the system's row sums (PressureSolver: the sparsified smoother)."""
     n = pos_m.shape[0]
     near2 = near_m * near_m
+    re2 = re_m * re_m
     for i in prange(n):
         u = unknown[i]
         if u < 0:
@@ -120,6 +121,8 @@ def _fill_rows(pos_m, density, role, normal_m, mover, unknown, surface, ptr, idx
             dx = pos_m[j, 0] - pos_m[i, 0]
             dy = pos_m[j, 1] - pos_m[i, 1]
             r2 = dx * dx + dy * dy
+            if r2 >= re2:   # beyond re (a third of the list's pairs): no coupling
+                continue
             a = scale * laplacian_coefficient(model, np.sqrt(r2), re_m)
             if a == 0.0:
                 continue

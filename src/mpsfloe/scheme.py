@@ -30,8 +30,8 @@ import numpy as np
 
 from mpsfloe.kernels.collision import collide, dynamic_stabilisation
 from mpsfloe.kernels.operators import (LAPLACIAN_HIGHER_ORDER, LAPLACIAN_STANDARD,
-                                       divergence_vector, gradient_scalar,
-                                       lattice_laplacian_density, neighborhood_minimum,
+                                       divergence_vector, gradient_from_minimum, gradient_scalar,
+                                       lattice_laplacian_density,
                                        number_density_rate, space_potential_extrapolated,
                                        space_potential_particles,
                                        strain_rate_magnitude, viscous_gravity_acceleration)
@@ -316,18 +316,13 @@ class MinPressureGradient:
     def from_case(cls, case, model: Model):
         return cls(model, case.mps.gradient_correction == "matrix")
 
-    def reference(self, s, role, nlist, virtual: SpacePotential | None) -> np.ndarray:
-        """p^_i, the neighbourhood minimum; a space potential particle's p = 0 counts in it."""
-        p_min = neighborhood_minimum(s.pos_m, s.pressure_Pa, nlist.ptr, nlist.idx, self.re_m, role)
-        if virtual is not None:
-            p_min = np.where(virtual.deficient, np.minimum(p_min, 0.0), p_min)
-        return p_min
-
     def gradient(self, s, role, nlist, virtual: SpacePotential | None = None) -> np.ndarray:
         """The pressure gradient of every particle; virtual: the step's space potential
-        particles (None: none), which only the reference may use."""
-        return gradient_scalar(s.pos_m, s.pressure_Pa, self.reference(s, role, nlist, virtual),
-                               nlist.ptr, nlist.idx, self.re_m, self.n0, role, self.corrected)
+        particles (None: none), whose p = 0 counts in the neighbourhood minimum p^_i. The
+        minimum is found in the gradient's own pass (kernels/operators.gradient_from_minimum)."""
+        zero_floor = np.zeros(0, bool) if virtual is None else virtual.deficient
+        return gradient_from_minimum(s.pos_m, s.pressure_Pa, nlist.ptr, nlist.idx, self.re_m, self.n0,
+                                     role, self.corrected, zero_floor)
 
 
 class DifferenceGradient(MinPressureGradient):
@@ -336,8 +331,13 @@ class DifferenceGradient(MinPressureGradient):
     def reference(self, s, role, nlist, virtual: SpacePotential | None) -> np.ndarray:
         return s.pressure_Pa
 
+    def gradient(self, s, role, nlist, virtual: SpacePotential | None = None) -> np.ndarray:
+        """The pressure gradient of every particle with the reference of `reference`."""
+        return gradient_scalar(s.pos_m, s.pressure_Pa, self.reference(s, role, nlist, virtual),
+                               nlist.ptr, nlist.idx, self.re_m, self.n0, role, self.corrected)
 
-class AntisymmetricGradient(MinPressureGradient):
+
+class AntisymmetricGradient(DifferenceGradient):
     """<grad p>_i = D/n0 sum_j (p_i + p_j) r_ij w_ij / r^2 (Oochi, Koshizuka & Sakai 2010;
     the antisymmetry of CMPS, Khayyer & Gotoh 2008, Coastal Eng. J. 50: 179): the plain
     kernel with reference -p_i, since p_j - (-p_i) = p_i + p_j exactly. The pair term is

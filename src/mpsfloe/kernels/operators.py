@@ -188,13 +188,63 @@ def laplacian_scalar(pos_m, phi, ptr, idx, re_m, n0, lambda_m2):
     return out
 
 
+@njit(cache=True, inline="always")
+def _gradient_row(pos_m, phi, ref_i, ptr, idx, re_m, n0, role, corrected, i, out):
+    """out[i] = <grad phi>_i with the reference ref_i (gradient_scalar)."""
+    gx = 0.0
+    gy = 0.0
+    mxx = 0.0
+    mxy = 0.0
+    myy = 0.0
+    for k in range(ptr[i], ptr[i + 1]):
+        j = idx[k]
+        if (role[j] & GRADIENT) == 0:
+            continue
+        dx = pos_m[j, 0] - pos_m[i, 0]
+        dy = pos_m[j, 1] - pos_m[i, 1]
+        r2 = dx * dx + dy * dy
+        w = weight(np.sqrt(r2), re_m)
+        if w == 0.0:
+            continue
+        f = (phi[j] - ref_i) * w / r2
+        gx += f * dx
+        gy += f * dy
+        if corrected:
+            mxx += w * dx * dx / r2
+            mxy += w * dx * dy / r2
+            myy += w * dy * dy / r2
+    det = mxx * myy - mxy * mxy
+    if corrected and det > 0.25 * (0.5 * n0) ** 2:
+        out[i, 0] = (myy * gx - mxy * gy) / det
+        out[i, 1] = (mxx * gy - mxy * gx) / det
+    else:
+        out[i, 0] = 2.0 / n0 * gx
+        out[i, 1] = 2.0 / n0 * gy
+
+
+@njit(cache=True, inline="always")
+def _minimum_row(pos_m, phi, ptr, idx, re_m, role, i):
+    """min(phi_i, phi_j over the GRADIENT-role neighbours within re)."""
+    m = phi[i]
+    for k in range(ptr[i], ptr[i + 1]):
+        j = idx[k]
+        if (role[j] & GRADIENT) == 0:
+            continue
+        dx = pos_m[j, 0] - pos_m[i, 0]
+        dy = pos_m[j, 1] - pos_m[i, 1]
+        if dx * dx + dy * dy < re_m * re_m and phi[j] < m:
+            m = phi[j]
+    return m
+
+
 @njit(parallel=True, cache=True, fastmath=FASTMATH)
 def gradient_scalar(pos_m, phi, phi_ref, ptr, idx, re_m, n0, role, corrected):
     """<grad phi>_i = D/n0 sum_j (phi_j - phi_ref_i) r_ij w_ij / |r_ij|^2 (eq. 2, with D).
 
     phi_ref = phi gives the plain model; phi_ref = neighbourhood minimum gives the
-    stable (always repulsive) form of the Koshizuka lab. Only neighbours with the
-    GRADIENT role count (not dummies, whose pressure is not solved).
+    stable (always repulsive) form of the Koshizuka lab (gradient_from_minimum finds it
+    in the same pass). Only neighbours with the GRADIENT role count (not dummies, whose
+    pressure is not solved).
     corrected: D/n0 is replaced by the corrective matrix
     C_i = (sum_j w_ij r_ij (x) r_ij / |r_ij|^2)^-1 (Khayyer & Gotoh 2011; Randles &
     Libersky 1996). With phi_ref = phi that is exact for a linear field on any particle
@@ -204,38 +254,23 @@ def gradient_scalar(pos_m, phi, phi_ref, ptr, idx, re_m, n0, role, corrected):
     """
     n = pos_m.shape[0]
     out = np.zeros((n, 2))
-    a = 2.0 / n0
-    trusted_det = 0.25 * (0.5 * n0) ** 2
     for i in prange(n):
-        gx = 0.0
-        gy = 0.0
-        mxx = 0.0
-        mxy = 0.0
-        myy = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
-            if (role[j] & GRADIENT) == 0:
-                continue
-            dx = pos_m[j, 0] - pos_m[i, 0]
-            dy = pos_m[j, 1] - pos_m[i, 1]
-            r2 = dx * dx + dy * dy
-            w = weight(np.sqrt(r2), re_m)
-            if w == 0.0:
-                continue
-            f = (phi[j] - phi_ref[i]) * w / r2
-            gx += f * dx
-            gy += f * dy
-            if corrected:
-                mxx += w * dx * dx / r2
-                mxy += w * dx * dy / r2
-                myy += w * dy * dy / r2
-        det = mxx * myy - mxy * mxy
-        if corrected and det > trusted_det:
-            out[i, 0] = (myy * gx - mxy * gy) / det
-            out[i, 1] = (mxx * gy - mxy * gx) / det
-        else:
-            out[i, 0] = a * gx
-            out[i, 1] = a * gy
+        _gradient_row(pos_m, phi, phi_ref[i], ptr, idx, re_m, n0, role, corrected, i, out)
+    return out
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
+def gradient_from_minimum(pos_m, phi, ptr, idx, re_m, n0, role, corrected, zero_floor):
+    """gradient_scalar with phi_ref_i the neighbourhood minimum (neighborhood_minimum),
+    found in the same pass over i's neighbours; where zero_floor[i] (a particle with a
+    space potential particle, or length 0: none) the minimum counts p = 0 too."""
+    n = pos_m.shape[0]
+    out = np.zeros((n, 2))
+    for i in prange(n):
+        m = _minimum_row(pos_m, phi, ptr, idx, re_m, role, i)
+        if zero_floor.shape[0] > 0 and zero_floor[i]:
+            m = min(m, 0.0)
+        _gradient_row(pos_m, phi, m, ptr, idx, re_m, n0, role, corrected, i, out)
     return out
 
 
@@ -245,16 +280,7 @@ def neighborhood_minimum(pos_m, phi, ptr, idx, re_m, role):
     n = pos_m.shape[0]
     out = phi.copy()
     for i in prange(n):
-        m = phi[i]
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
-            if (role[j] & GRADIENT) == 0:
-                continue
-            dx = pos_m[j, 0] - pos_m[i, 0]
-            dy = pos_m[j, 1] - pos_m[i, 1]
-            if dx * dx + dy * dy < re_m * re_m and phi[j] < m:
-                m = phi[j]
-        out[i] = m
+        out[i] = _minimum_row(pos_m, phi, ptr, idx, re_m, role, i)
     return out
 
 
