@@ -364,19 +364,36 @@ def test_results_do_not_depend_on_the_thread_count_even_across_a_resume(tmp_path
 
 def test_a_format_3_checkpoint_resumes_to_the_result_of_a_straight_run(tmp_path):
     """tests/data/checkpoint_v3: tiny_plate (output.vtu off, 0.2 s) stopped at t = 0.08 s
-    by mpsfloe 066eb47, whose checkpoints were of format 3 (before the parts). Resumed by
-    this mpsfloe, it ends where this mpsfloe's straight run ends: the same rows and times,
-    every body column within 1e-6 of its largest value. (Byte for byte on the CPU that
-    wrote the fixture; numba compiles the kernels for the CPU it runs on, and another one
-    rounds differently: on an AMD EPYC the columns differ by up to 1e-7 of their scale. A
-    random start velocity of only 0.1 mm/s moves every column by 4e-5 of its scale or more
-    over this run, so a state restored wrongly cannot pass.)"""
+    by mpsfloe 066eb47, whose checkpoints were of format 3 (before the parts).
+
+    Loaded by this mpsfloe, every particle and body array and the clock are the file's,
+    bit for bit. Resumed, the run ends with the rows and times of this mpsfloe's straight
+    run, every body column within 1e-3 of its largest value: the first 0.08 s were
+    computed by 066eb47's solver (double-precision matrix, another AMG), whose rounding
+    differs from this one's by the solver's tolerance, which moves the columns by up to
+    2.5e-5 of their scale over the run (the torque, measured); a state restored wrongly
+    (a lost velocity or body state) moves them by far more."""
+    import json
     import shutil
     from pathlib import Path
+    from mpsfloe.checkpoint import upgrade_record
+    from mpsfloe.config import load_case_data
+    from mpsfloe.simulation import Simulation
     fixture = Path(__file__).parent / "data" / "checkpoint_v3"
     resumed = tmp_path / "resumed"
     shutil.copytree(fixture, resumed)
-    assert newest_checkpoint(resumed)[2]["version"] == 3
+    _, arrays, record = newest_checkpoint(resumed)
+    assert record["version"] == 3
+    loaded = tmp_path / "loaded"
+    shutil.copytree(fixture, loaded)
+    sim = Simulation(load_case_data(json.loads((loaded / "case.json").read_text()), "case.json", []), loaded)
+    sim.resume()
+    assert sim.time_s == upgrade_record(record)["time_s"]
+    for name, value in arrays.items():
+        part, field = name.split(".", 1)
+        if part in ("particles", "bodies"):
+            got = getattr(sim.particles if part == "particles" else sim.bodies, field)
+            assert np.array_equal(got, value), name
     straight = tmp_path / "straight"
     case = Path(__file__).parent / "cases" / "tiny_plate.toml"
     for args in (["run", str(case), "--out", str(straight), "--set", "time.end_time_s=0.2",
@@ -391,5 +408,5 @@ def test_a_format_3_checkpoint_resumes_to_the_result_of_a_straight_run(tmp_path)
     for key in ("time_s", "body", "name"):
         assert (a[key] == b[key]).all(), key
     for key in set(a) - {"time_s", "body", "name"}:
-        assert np.abs(a[key] - b[key]).max() <= 1e-6 * np.abs(b[key]).max(), key
+        assert np.abs(a[key] - b[key]).max() <= 1e-3 * np.abs(b[key]).max(), key
     assert newest_checkpoint(resumed)[2]["version"] == 4
