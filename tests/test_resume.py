@@ -300,8 +300,7 @@ def test_continue_resumes_a_run_of_the_same_case_and_never_replaces_another(tmp_
 
 def test_summary_after_resumes_counts_every_session(tmp_path):
     """A run in three sessions (end time 0.01, resumed to 0.02, then to 0.03) reports the
-    steps, samples, phase times and build counts of all three, as a straight run does:
-    the phase times add up to the step time."""
+    steps, samples, phase times and build counts of all three, as a straight run does."""
     import json
     from mpsfloe.cli import main
     straight, pieces = tmp_path / "straight", tmp_path / "pieces"
@@ -314,9 +313,12 @@ def test_summary_after_resumes_counts_every_session(tmp_path):
         assert b[key] == a[key], key
     # every run writes its end state: the end at 0.01 s, off the 0.02 s schedule, is one more
     assert b["snapshots"] == a["snapshots"] + 1
+    # on this 568-particle case the phases are about half of a 3 ms step (the rest is the
+    # driver's: time step, watchdog, outputs); the first two sessions' phase times lost
+    # would leave a third of that
     for s in (a, b):
         phases = sum(s["ms_per_step_by_phase"].values())
-        assert 0.6 * s["ms_per_step"] < phases <= s["ms_per_step"] * 1.001
+        assert 0.3 * s["ms_per_step"] < phases <= s["ms_per_step"] * 1.001
     assert b["neighbor_list_builds"] >= a["neighbor_list_builds"]   # not the last session's alone
     assert b["preconditioner_builds"] >= a["preconditioner_builds"]
 

@@ -1,4 +1,5 @@
-"""The pressure Poisson equation (PPE) assembled straight into CSR, and its solution.
+"""The pressure Poisson equation (PPE) assembled in one pass into a split CSR matrix, and
+its solution.
 
 The PPE of the reference code (Koshizuka & Oka 1996; the Koshizuka lab's MPS code),
 for every particle i whose pressure is an unknown and which is not on the surface:
@@ -44,7 +45,7 @@ from numba import njit, prange
 from mpsfloe.kernels import FASTMATH
 from mpsfloe.kernels.operators import laplacian_coefficient
 from mpsfloe.kernels.sparse import (cg_direction, cg_step, csr_matvec, csr_matvec_add, dot, split_jacobi,
-                                    split_matvec, split_matvec_dot, split_residual,
+                                    split_matvec_dot, split_residual,
                                     split_smooth_from_zero)
 from mpsfloe.state import EXTRAPOLATED, FACING, UNKNOWN
 
@@ -70,19 +71,6 @@ def coupled(i, j, role, pos_m, normal_m, behind_m):
     if fi:
         return dx * normal_m[i, 0] + dy * normal_m[i, 1] > -behind_m
     return True
-
-
-@njit(cache=True, inline="always")
-def is_row_neighbour(i, j, role, unknown, surface, pos_m, normal_m, re_m, behind_m, model):
-    """True when p_j is a column of row i: an unknown, not on the surface, within re with a
-    non-zero coefficient, and on the same side of any thin solid."""
-    if unknown[j] < 0 or surface[j] or j == i:
-        return False
-    dx = pos_m[j, 0] - pos_m[i, 0]
-    dy = pos_m[j, 1] - pos_m[i, 1]
-    if laplacian_coefficient(model, np.sqrt(dx * dx + dy * dy), re_m) == 0.0:
-        return False
-    return coupled(i, j, role, pos_m, normal_m, behind_m)
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH)
@@ -205,11 +193,6 @@ class SplitMatrix:
         """The matrix in double precision (scipy CSR), diagonal included."""
         off = sp.csr_matrix((self.data.astype(np.float64), self.indices, self.indptr), shape=self.shape)
         return sp.csr_matrix(off + sp.diags(self.diag))
-
-    def matvec(self, x):
-        out = np.empty(self.shape[0])
-        split_matvec(self.diag, self.indptr, self.indices, self.data, x, out)
-        return out
 
 
 @dataclass

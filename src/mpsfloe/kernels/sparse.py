@@ -37,13 +37,6 @@ def csr_matvec_add(indptr, indices, data, x, out):
 
 
 @njit(parallel=True, cache=True)
-def split_matvec(diag, indptr, indices, data, x, out):
-    """out = (D + O) x."""
-    for i in prange(diag.shape[0]):
-        out[i] = diag[i] * x[i] + _off(indptr, indices, data, x, i)
-
-
-@njit(parallel=True, cache=True)
 def split_matvec_dot(diag, indptr, indices, data, x, out):
     """out = (D + O) x; returns x . out (summed over fixed blocks): CG's product and its
     curvature in one pass."""
