@@ -112,7 +112,7 @@ def test_smoothed_aggregation_is_pyamgs_hierarchy():
                 assert abs(P - lv.P).max() < 1e-12
 
 
-def test_strength_threshold_halves_the_iterations_on_an_mps_ppe():
+def test_strength_threshold_cuts_the_iterations_on_an_mps_ppe():
     """On the sloshing box's PPE (1,482 unknowns, d = 1 cm) a strength threshold of 0.05
     (solver.amg_strength's default) aggregates along the nearest lattice neighbours and CG
     needs markedly fewer iterations than with every coupling strong (theta = 0: measured

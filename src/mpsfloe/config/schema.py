@@ -129,8 +129,8 @@ class SolverCfg(Strict):
     smoother_radius_d: the V-cycle smooths the finest level with the couplings of the
     pairs closer than this many spacings only (the others lumped into the diagonal, so
     the rows keep their sums; CG itself solves the full system): 1.5 keeps the nearest
-    eight lattice neighbours of the 28, which makes a cycle a third cheaper for about one
-    more iteration. At or above mps.radius_laplacian_d the smoother is the full matrix."""
+    eight lattice neighbours of the 28, which makes a cycle a third cheaper for about two
+    more CG iterations a step (reference dam break: 9.4 -> 11.6). At or above mps.radius_laplacian_d the smoother is the full matrix."""
     method: Literal["cg_amg", "cg_jacobi", "direct"] = "cg_amg"
     relative_tolerance: Annotated[float, Field(strict=True, gt=0, lt=1)] = 1.0e-5
     max_iterations: Annotated[int, Field(strict=True, ge=1)] = 2000

@@ -278,7 +278,7 @@ def gradient_from_minimum(pos_m, phi, ptr, idx, re_m, n0, role, corrected, zero_
 def neighborhood_minimum(pos_m, phi, ptr, idx, re_m, role):
     """min(phi_i, phi_j over the GRADIENT-role neighbours within re)."""
     n = pos_m.shape[0]
-    out = phi.copy()
+    out = np.empty_like(phi)
     for i in prange(n):
         out[i] = _minimum_row(pos_m, phi, ptr, idx, re_m, role, i)
     return out

@@ -6,7 +6,7 @@ are memory-bound; every sum is accumulated in double precision). The prolongator
 restrictions are plain CSR.
 
 Every kernel gives the same result, bit for bit, whatever NUMBA_NUM_THREADS: rows are
-independent, and the sums (dot, cg_step, matvec_dot) are taken over fixed blocks."""
+independent, and the sums (dot, cg_step, split_matvec_dot) are taken over fixed blocks."""
 import numpy as np
 from numba import njit, prange
 
