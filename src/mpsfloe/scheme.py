@@ -344,7 +344,10 @@ class AntisymmetricGradient(DifferenceGradient):
     symmetric in p, so pair forces are equal and opposite and the fluid and the floating
     bodies exchange exactly opposite pressure forces; no corrective matrix (it would
     break that). On the ideal lattice the p_i part sums to zero and the model is exact
-    for a linear field; with p >= 0 every pair pushes apart.
+    for a linear field; with p >= 0 every pair pushes apart. Off the lattice the p_i part
+    is a stiffness in proportion to the pressure, which makes a standing wave 18 % too
+    fast (docs/validation.md, "Sloshing": taken off with a hydrostatic background, the
+    period comes right and the wave dies in three periods).
 
     CMPS as our sources write it also subtracts (p^_i + p^_j), the neighbourhood minima.
     For a smooth field p - p^ is nearly constant, so that term cancels the gradient
