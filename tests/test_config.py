@@ -150,3 +150,13 @@ def test_validate_offers_every_validation():
     sub = next(a for a in _parser()._actions if a.dest == "command")
     only = next(a for a in sub.choices["validate"]._actions if a.dest == "only")
     assert list(only.choices) == list(VALIDATIONS)
+
+
+@pytest.mark.parametrize("override, words", [
+    ("mps.split_head_m=0.0", ["mps.split_head_m", "greater than 0"]),
+    ('mps.gradient="spilt"', ["mps.gradient", "'split'"]),
+])
+def test_bad_gradient_keys_name_the_key(override, words):
+    with pytest.raises(CaseError) as err:
+        load_case("dam_break", [override])
+    assert all(w in str(err.value) for w in words)

@@ -173,6 +173,69 @@ def test_antisymmetric_gradient_of_a_hydrostatic_lattice_is_rho_g():
     assert np.abs(g[c] - minima_term[c]).max() < 1e-9 * 9810.0      # the cancellation
 
 
+def _split(pos, p, nl, d, n0, kind, head_m):
+    """The split gradient stage as the run calls it (scheme.SplitGradient)."""
+    from types import SimpleNamespace
+    from mpsfloe.scheme import SplitGradient
+    stage = SplitGradient(SimpleNamespace(re_nd_m=2.1 * d, n0_nd=n0), 1000.0 * 9.81 * head_m)
+    return stage.gradient(SimpleNamespace(pos_m=pos, pressure_Pa=p, kind=kind), roles(kind), nl)
+
+
+def test_split_gradient_between_its_limits():
+    """On a shaken lattice of fluid with a body patch: with the cap above every pressure
+    the split gradient is the antisymmetric stage (so its pair forces sum to zero), with
+    the cap at 0 it is the difference form of p, corrected in the fluid rows and plain in
+    the body rows, each to round-off; with the cap at the median pressure it differs from
+    both by more than 5 % of the gradient's scale."""
+    from mpsfloe.state import BODY
+    d = 0.01
+    pos, c, nl = _lattice(d)
+    rng = np.random.default_rng(7)
+    pos = pos + rng.uniform(-0.15, 0.15, pos.shape) * d
+    nl.build(pos)
+    kind = np.full(len(pos), FLUID, np.int8)
+    kind[np.hypot(pos[:, 0] - 0.25, pos[:, 1] - 0.15) < 3 * d] = BODY
+    role = roles(kind)
+    n0, _ = lattice_constants(2.1)
+    p = 1000.0 + 200.0 * rng.normal(size=len(pos))
+    scale = np.abs(_antisymmetric(pos, p, nl, d, n0, role)).max()
+    high = _split(pos, p, nl, d, n0, kind, 1.0)                  # cap 9.8 kPa > every p
+    assert np.abs(high - _antisymmetric(pos, p, nl, d, n0, role)).max() < 1e-12 * scale
+    assert np.abs(high.sum(axis=0)).max() < 1e-12 * scale
+    zero = _split(pos, p, nl, d, n0, kind, 1e-12)
+    fluid = kind == FLUID
+    corrected = gradient_scalar(pos, p, p, nl.ptr, nl.idx, 2.1 * d, n0, role, True)
+    plain = gradient_scalar(pos, p, p, nl.ptr, nl.idx, 2.1 * d, n0, role, False)
+    assert np.abs(zero[fluid] - corrected[fluid]).max() < 1e-9 * scale
+    assert np.abs(zero[~fluid] - plain[~fluid]).max() < 1e-9 * scale
+    middle = _split(pos, p, nl, d, n0, kind, 0.1)                # cap 981 Pa, about the median
+    assert np.abs(middle - high).max() > 0.05 * scale
+    assert np.abs(middle - zero).max() > 0.05 * scale
+
+
+def test_split_gradient_of_a_hydrostatic_lattice_is_rho_g():
+    """The split gradient of p = rho g (H - y) under a free surface (the block of
+    test_gradients_of_the_hydrostatic_field_under_a_free_surface), its cap 5 rows down:
+    rho g exactly in every row below the surface, the rows at the cap's kink included
+    (on the lattice the two parts sum to the plain model of p), and half of it in the
+    surface row, as the antisymmetric form."""
+    d = 0.01
+    X, Y = np.meshgrid(np.arange(40) * d + d / 2, np.arange(20) * d + d / 2)
+    pos = np.column_stack([X.ravel(), Y.ravel()])
+    H = pos[:, 1].max()
+    nl = NeighborList(pos.min(axis=0) - d, np.ptp(pos, axis=0) + 2 * d, 3.7 * d, 0.6 * d)
+    nl.build(pos)
+    kind = np.full(len(pos), FLUID, np.int8)
+    n0, _ = lattice_constants(2.1)
+    p = 1000.0 * 9.81 * (H - pos[:, 1])
+    g = _split(pos, p, nl, d, n0, kind, 5 * d)
+    column = np.abs(pos[:, 0] - 0.205) < 1e-9
+    depth_d = np.round((H - pos[column, 1]) / d).astype(int)
+    ratio = g[column, 1] / -9810.0
+    assert np.abs(ratio[(depth_d >= 1) & (depth_d <= 10)] - 1.0).max() < 1e-9
+    assert ratio[depth_d == 0][0] == pytest.approx(0.5, abs=0.01)
+
+
 @pytest.mark.parametrize("model", [0, 1])
 def test_space_potential_particles_stand_for_the_missing_neighbours(model):
     """SPP (Tsuruta, Khayyer & Gotoh 2015) as the PPE sees them, on a lattice block: the

@@ -234,3 +234,15 @@ def test_sloshing_mode_has_linear_theorys_period_and_never_grows(tmp_path):
     assert r["initial_amplitude_m"] == pytest.approx(0.02, abs=0.005)
     assert max(r["period_amplitudes_m"]) < r["initial_amplitude_m"], r
     assert r["sigma_1_s"] > 0.0, r
+
+
+def test_split_gradient_takes_most_of_the_antisymmetric_period_error_off(tmp_path):
+    """The same box with the refined preset's gradient replaced by gradient = "split"
+    (the antisymmetric form up to rho g x 4 cm, the corrected difference form above):
+    omega within 10 % of linear theory, where the antisymmetric form's stiffness in
+    proportion to the pressure gives +16-19 % (docs/validation.md, "Sloshing"); the cap
+    leaves the stiffness of the top 4 cm, measured +6.7 to +8.0 % over five runs that
+    differ in round-off or a 1 mm/s start. The amplitude never grows."""
+    r = run_sloshing(tmp_path / "slosh", 0.01, 5.0, ['mps.scheme="refined"', 'mps.gradient="split"'])
+    assert abs(r["omega_rel_error"]) < 0.10, r
+    assert max(r["period_amplitudes_m"]) < r["initial_amplitude_m"], r

@@ -31,12 +31,13 @@ import numpy as np
 from mpsfloe.kernels.collision import collide, dynamic_stabilisation
 from mpsfloe.kernels.operators import (LAPLACIAN_HIGHER_ORDER, LAPLACIAN_STANDARD,
                                        divergence_vector, gradient_from_minimum, gradient_scalar,
+                                       gradient_split,
                                        lattice_laplacian_density,
                                        number_density_rate, space_potential_extrapolated,
                                        space_potential_particles,
                                        strain_rate_magnitude, viscous_gravity_acceleration)
 from mpsfloe.model import Model
-from mpsfloe.state import SURFACE
+from mpsfloe.state import FLUID, SURFACE
 
 
 # -- predictor -----------------------------------------------------------------------
@@ -362,6 +363,35 @@ class AntisymmetricGradient(DifferenceGradient):
         return -s.pressure_Pa   # no SPP term (SpacePotentialSurface)
 
 
+class SplitGradient:
+    """The antisymmetric form up to a cap, the corrected difference form above it
+    (kernels/operators.gradient_split): <grad p>_i = D/n0 sum_j (q_i + q_j) r_ij w_ij / r^2
+    + C_i sum_j (e_j - e_i) r_ij w_ij / r^2 with q = min(p, P), e = p - q, and the cap
+    P = rho g h_split, h_split = mps.split_head_m (a water head). The antisymmetric form's
+    p_i part is a stiffness in proportion to the pressure that makes a standing wave 18 %
+    too fast (AntisymmetricGradient); capped, it is that of the water within h_split of the
+    surface, and the deeper pressure's gradient comes from the consistent difference form
+    (the corrective matrix of Khayyer & Gotoh 2011, for fluid rows only). Pair forces are
+    exactly opposite, between the fluid and the floating bodies too, where both pressures
+    are below the cap (a floe whose draft is less than h_split); the excess part is not a
+    pair force. docs/validation.md, "Sloshing", has what it gains and costs."""
+
+    def __init__(self, model: Model, cap_Pa: float):
+        self.re_m = model.re_nd_m
+        self.n0 = model.n0_nd
+        self.cap_Pa = cap_Pa
+
+    @classmethod
+    def from_case(cls, case, model: Model):
+        return cls(model, case.fluid.density_kg_m3 * case.fluid.gravity_m_s2 * case.mps.split_head_m)
+
+    def gradient(self, s, role, nlist, virtual: SpacePotential | None = None) -> np.ndarray:
+        """The pressure gradient of every particle (no space potential term, as
+        AntisymmetricGradient)."""
+        return gradient_split(s.pos_m, s.pressure_Pa, self.cap_Pa, nlist.ptr, nlist.idx, self.re_m,
+                              self.n0, role, s.kind == FLUID)
+
+
 # -- the registry: slot -> (case key in [mps], {name: stage}) ---------------------------
 STAGES = {
     "regulariser": ("collision", {"standard": Collision, "ds": DynamicStabilisation,
@@ -371,7 +401,7 @@ STAGES = {
                                "hs": HigherOrderSource, "ecs": ErrorCompensatingSource}),
     "laplacian": ("laplacian", {"standard": StandardLaplacian, "hl": HigherOrderLaplacian}),
     "gradient": ("gradient", {"min_pressure": MinPressureGradient, "difference": DifferenceGradient,
-                              "antisymmetric": AntisymmetricGradient}),
+                              "antisymmetric": AntisymmetricGradient, "split": SplitGradient}),
 }
 
 

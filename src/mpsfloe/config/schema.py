@@ -80,7 +80,10 @@ class FluidCfg(Strict):
 class MPSCfg(Strict):
     """Model choices. collision, surface, source_term, laplacian and gradient name stages
     of the scheme (scheme.py: STAGES lists the names each accepts); `scheme` is a preset
-    of them (scheme.PRESETS), and a stage named in the case file overrides its preset."""
+    of them (scheme.PRESETS), and a stage named in the case file overrides its preset.
+    split_head_m: the water head rho g h of the cap of gradient = "split"
+    (scheme.SplitGradient): the antisymmetric pair form up to that pressure, the
+    corrected difference form above it."""
     scheme: Literal["standard", "refined"] = "standard"
     radius_number_density_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 2.1
     radius_laplacian_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 3.1
@@ -95,6 +98,7 @@ class MPSCfg(Strict):
     negative_pressure: Literal["clamp", "keep"] = "clamp"
     gradient: StrictStr = "min_pressure"
     gradient_correction: Literal["none", "matrix"] = "none"
+    split_head_m: Annotated[float, Field(strict=True, gt=0, le=10, allow_inf_nan=False)] = 0.04
     collision: StrictStr = "standard"
     collision_distance_d: Annotated[float, Field(strict=True, gt=0, lt=1)] = 0.5
     restitution: Annotated[float, Field(strict=True, ge=0, le=1)] = 0.2

@@ -275,6 +275,62 @@ def gradient_from_minimum(pos_m, phi, ptr, idx, re_m, n0, role, corrected, zero_
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH)
+def gradient_split(pos_m, p, cap_Pa, ptr, idx, re_m, n0, role, corrected_rows):
+    """<grad p>_i = D/n0 sum_j (q_i + q_j) r_ij w_ij / |r_ij|^2
+                  + C_i sum_j (e_j - e_i) r_ij w_ij / |r_ij|^2,
+    q = min(p, cap_Pa), e = p - q = max(p - cap_Pa, 0): the antisymmetric pair form of
+    the pressure up to the cap (pair forces exactly opposite; its stiffness off the
+    lattice, 2 q_i sum_j r_ij w_ij / r^2, is that of a pressure of at most the cap) and
+    the difference form of the excess, with the corrective matrix C_i where
+    corrected_rows[i] (D/n0 elsewhere, and where the neighbourhood is too one-sided for
+    C_i, as in gradient_scalar). On the ideal lattice it is the plain model of p, exact for
+    a linear field; cap_Pa above every pressure gives the antisymmetric form, cap_Pa = 0
+    the (corrected) difference form. Only GRADIENT-role neighbours count."""
+    n = pos_m.shape[0]
+    out = np.zeros((n, 2))
+    for i in prange(n):
+        qi = min(p[i], cap_Pa)
+        ei = p[i] - qi
+        ax = 0.0
+        ay = 0.0
+        bx = 0.0
+        by = 0.0
+        mxx = 0.0
+        mxy = 0.0
+        myy = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if (role[j] & GRADIENT) == 0:
+                continue
+            dx = pos_m[j, 0] - pos_m[i, 0]
+            dy = pos_m[j, 1] - pos_m[i, 1]
+            r2 = dx * dx + dy * dy
+            w = weight(np.sqrt(r2), re_m)
+            if w == 0.0:
+                continue
+            qj = min(p[j], cap_Pa)
+            fa = (qi + qj) * w / r2
+            fb = (p[j] - qj - ei) * w / r2
+            ax += fa * dx
+            ay += fa * dy
+            bx += fb * dx
+            by += fb * dy
+            mxx += w * dx * dx / r2
+            mxy += w * dx * dy / r2
+            myy += w * dy * dy / r2
+        out[i, 0] = 2.0 / n0 * ax
+        out[i, 1] = 2.0 / n0 * ay
+        det = mxx * myy - mxy * mxy
+        if corrected_rows[i] and det > 0.25 * (0.5 * n0) ** 2:
+            out[i, 0] += (myy * bx - mxy * by) / det
+            out[i, 1] += (mxx * by - mxy * bx) / det
+        else:
+            out[i, 0] += 2.0 / n0 * bx
+            out[i, 1] += 2.0 / n0 * by
+    return out
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def neighborhood_minimum(pos_m, phi, ptr, idx, re_m, role):
     """min(phi_i, phi_j over the GRADIENT-role neighbours within re)."""
     n = pos_m.shape[0]
