@@ -143,7 +143,9 @@ def _stop_midway(out: Path, args: list[str], sig: int, **kw) -> tuple[int, str]:
 @pytest.mark.slow
 def test_local_ensemble_stopped_by_ctrl_c_and_continued(tmp_path):
     out = tmp_path / "ens"
-    args = ["ensemble", TINY, "--members", "2", "--set", "time.end_time_s=1.5", "--out", str(out)]
+    # 4 s of the tiny case (2,000 steps, about 10 s a member on one thread), so that
+    # neither member can finish before the interrupt: at 1.5 s one did, under the suite's load
+    args = ["ensemble", TINY, "--members", "2", "--set", "time.end_time_s=4", "--out", str(out)]
     returncode, err = _stop_midway(out, args, signal.SIGINT)
     assert returncode == 130, err
     assert "run the same command again to continue" in err
