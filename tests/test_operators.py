@@ -31,6 +31,15 @@ def _lattice(d=0.01, m=12):
     return pos, centre, nl
 
 
+def _shaken_lattice(d, seed):
+    """_lattice with every particle moved by up to 0.15 d in x and y; (pos, nl, the rng)."""
+    pos, _, nl = _lattice(d)
+    rng = np.random.default_rng(seed)
+    pos = pos + rng.uniform(-0.15, 0.15, pos.shape) * d
+    nl.build(pos)
+    return pos, nl, rng
+
+
 def test_number_density_interior_equals_n0():
     d = 0.01
     pos, c, nl = _lattice(d)
@@ -139,10 +148,7 @@ def test_antisymmetric_gradient_conserves_momentum_in_a_closed_box():
     whatever the pressure; the plain min-pressure form does not."""
     from mpsfloe.kernels.operators import neighborhood_minimum
     d = 0.01
-    pos, c, nl = _lattice(d)
-    rng = np.random.default_rng(2)
-    pos = pos + rng.uniform(-0.15, 0.15, pos.shape) * d
-    nl.build(pos)
+    pos, nl, rng = _shaken_lattice(d, 2)
     kind = np.full(len(pos), FLUID, np.int8)
     role = roles(kind)
     p = 1000.0 + 200.0 * rng.normal(size=len(pos))
@@ -189,10 +195,7 @@ def test_split_gradient_between_its_limits():
     both by more than 5 % of the gradient's scale."""
     from mpsfloe.state import BODY
     d = 0.01
-    pos, c, nl = _lattice(d)
-    rng = np.random.default_rng(7)
-    pos = pos + rng.uniform(-0.15, 0.15, pos.shape) * d
-    nl.build(pos)
+    pos, nl, rng = _shaken_lattice(d, 7)
     kind = np.full(len(pos), FLUID, np.int8)
     kind[np.hypot(pos[:, 0] - 0.25, pos[:, 1] - 0.15) < 3 * d] = BODY
     role = roles(kind)
@@ -342,10 +345,7 @@ def test_gradient_from_minimum_is_the_gradient_of_the_neighbourhood_minimum():
     where it is asked for."""
     from mpsfloe.kernels.operators import gradient_from_minimum, neighborhood_minimum
     d = 0.01
-    pos, c, nl = _lattice(d)
-    rng = np.random.default_rng(5)
-    pos = pos + rng.uniform(-0.15, 0.15, pos.shape) * d
-    nl.build(pos)
+    pos, nl, rng = _shaken_lattice(d, 5)
     role = roles(np.full(len(pos), FLUID, np.int8))
     n0, _ = lattice_constants(2.1)
     p = 1000.0 + 200.0 * rng.normal(size=len(pos))

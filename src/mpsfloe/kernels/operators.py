@@ -189,8 +189,8 @@ def laplacian_scalar(pos_m, phi, ptr, idx, re_m, n0, lambda_m2):
 
 
 @njit(cache=True, inline="always")
-def _gradient_row(pos_m, phi, ref_i, ptr, idx, re_m, n0, role, corrected, i, out):
-    """out[i] = <grad phi>_i with the reference ref_i (gradient_scalar)."""
+def _gradient_row(pos_m, phi, ref_i, ptr, idx, re_m, n0, role, corrected, i):
+    """<grad phi>_i with the reference ref_i (gradient_scalar), as (x, y)."""
     gx = 0.0
     gy = 0.0
     mxx = 0.0
@@ -215,11 +215,8 @@ def _gradient_row(pos_m, phi, ref_i, ptr, idx, re_m, n0, role, corrected, i, out
             myy += w * dy * dy / r2
     det = mxx * myy - mxy * mxy
     if corrected and det > 0.25 * (0.5 * n0) ** 2:
-        out[i, 0] = (myy * gx - mxy * gy) / det
-        out[i, 1] = (mxx * gy - mxy * gx) / det
-    else:
-        out[i, 0] = 2.0 / n0 * gx
-        out[i, 1] = 2.0 / n0 * gy
+        return (myy * gx - mxy * gy) / det, (mxx * gy - mxy * gx) / det
+    return 2.0 / n0 * gx, 2.0 / n0 * gy
 
 
 @njit(cache=True, inline="always")
@@ -255,7 +252,7 @@ def gradient_scalar(pos_m, phi, phi_ref, ptr, idx, re_m, n0, role, corrected):
     n = pos_m.shape[0]
     out = np.zeros((n, 2))
     for i in prange(n):
-        _gradient_row(pos_m, phi, phi_ref[i], ptr, idx, re_m, n0, role, corrected, i, out)
+        out[i, 0], out[i, 1] = _gradient_row(pos_m, phi, phi_ref[i], ptr, idx, re_m, n0, role, corrected, i)
     return out
 
 
@@ -270,7 +267,7 @@ def gradient_from_minimum(pos_m, phi, ptr, idx, re_m, n0, role, corrected, zero_
         m = _minimum_row(pos_m, phi, ptr, idx, re_m, role, i)
         if zero_floor.shape[0] > 0 and zero_floor[i]:
             m = min(m, 0.0)
-        _gradient_row(pos_m, phi, m, ptr, idx, re_m, n0, role, corrected, i, out)
+        out[i, 0], out[i, 1] = _gradient_row(pos_m, phi, m, ptr, idx, re_m, n0, role, corrected, i)
     return out
 
 
@@ -285,48 +282,17 @@ def gradient_split(pos_m, p, cap_Pa, ptr, idx, re_m, n0, role, corrected_rows):
     corrected_rows[i] (D/n0 elsewhere, and where the neighbourhood is too one-sided for
     C_i, as in gradient_scalar). On the ideal lattice it is the plain model of p, exact for
     a linear field; cap_Pa above every pressure gives the antisymmetric form, cap_Pa = 0
-    the (corrected) difference form. Only GRADIENT-role neighbours count."""
+    the (corrected) difference form. Each part is _gradient_row's (only GRADIENT-role
+    neighbours count), two passes over i's neighbours."""
+    q = np.minimum(p, cap_Pa)
+    excess = p - q
     n = pos_m.shape[0]
     out = np.zeros((n, 2))
     for i in prange(n):
-        qi = min(p[i], cap_Pa)
-        ei = p[i] - qi
-        ax = 0.0
-        ay = 0.0
-        bx = 0.0
-        by = 0.0
-        mxx = 0.0
-        mxy = 0.0
-        myy = 0.0
-        for k in range(ptr[i], ptr[i + 1]):
-            j = idx[k]
-            if (role[j] & GRADIENT) == 0:
-                continue
-            dx = pos_m[j, 0] - pos_m[i, 0]
-            dy = pos_m[j, 1] - pos_m[i, 1]
-            r2 = dx * dx + dy * dy
-            w = weight(np.sqrt(r2), re_m)
-            if w == 0.0:
-                continue
-            qj = min(p[j], cap_Pa)
-            fa = (qi + qj) * w / r2
-            fb = (p[j] - qj - ei) * w / r2
-            ax += fa * dx
-            ay += fa * dy
-            bx += fb * dx
-            by += fb * dy
-            mxx += w * dx * dx / r2
-            mxy += w * dx * dy / r2
-            myy += w * dy * dy / r2
-        out[i, 0] = 2.0 / n0 * ax
-        out[i, 1] = 2.0 / n0 * ay
-        det = mxx * myy - mxy * mxy
-        if corrected_rows[i] and det > 0.25 * (0.5 * n0) ** 2:
-            out[i, 0] += (myy * bx - mxy * by) / det
-            out[i, 1] += (mxx * by - mxy * bx) / det
-        else:
-            out[i, 0] += 2.0 / n0 * bx
-            out[i, 1] += 2.0 / n0 * by
+        ax, ay = _gradient_row(pos_m, q, -q[i], ptr, idx, re_m, n0, role, False, i)
+        bx, by = _gradient_row(pos_m, excess, excess[i], ptr, idx, re_m, n0, role, corrected_rows[i], i)
+        out[i, 0] = ax + bx
+        out[i, 1] = ay + by
     return out
 
 
