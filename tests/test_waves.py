@@ -221,6 +221,47 @@ def test_two_gauge_separation_recovers_incident_and_reflected_amplitudes():
     assert a_i == pytest.approx(0.02, abs=2e-5) and a_r == pytest.approx(0.006, abs=2e-5)
 
 
+def test_paddle_reflection_of_a_regular_wave_from_a_synthetic_record(tmp_path):
+    """validation.regular_reflection on a record made by hand: the paddle's wave G (2 cm)
+    alone until the wall's reflection R (1.5 cm) is back at the gauges, then R and, once
+    it has been to the paddle and back, G plus 0.3 R at an arbitrary phase going to the
+    wall. K_p comes back as 0.3 and the wall's R / I as 1.5 / |G + 0.3 R e^(i phi)| to
+    1e-3; a standing wave of constant height by the wall has an envelope spread of 0."""
+    import json
+    from mpsfloe.validation import regular_reflection
+    from mpsfloe.wave_target import group_velocity_m_s
+    T, h, xp, x_wall = 1.0, 0.2, 0.3, 3.5
+    k, omega = waves.linear_wavenumber(T, h), 2 * math.pi / T
+    cg = group_velocity_m_s(T, h)
+    gauges = {"A": 1.0, "B": 1.3031, "W": 3.45}
+    t = np.arange(0.0, 30.0 + 1e-9, 0.01)
+    back = (2 * x_wall - xp - gauges["A"]) / cg
+    again = back + 2 * (gauges["A"] - xp) / cg
+    G, R = 0.02 * np.exp(0.7j), 0.015 * np.exp(-1.1j)
+    inc = np.where(t < again, G, G + 0.3 * R * np.exp(2.2j))
+    ref = np.where(t < back, 0.0, R)
+    rows = ["time_s,gauge,x_m,y_m,eta_m,surface_m,discharge_m2_s,pressure_Pa"]
+    eta = {}
+    for name, x in gauges.items():
+        if name == "W":   # a standing wave of constant height by the wall
+            eta[name] = 0.03 * np.cos(omega * t)
+        else:
+            dx = x - gauges["A"]
+            eta[name] = np.real((inc * np.exp(-1j * k * dx) + ref * np.exp(1j * k * dx)) * np.exp(1j * omega * t))
+    for i, ti in enumerate(t):
+        rows += [f"{ti:.2f},{n},{x},,{eta[n][i]:.9f},,," for n, x in gauges.items()]
+    (tmp_path / "gauges.csv").write_text("\n".join(rows) + "\n")
+    (tmp_path / "case.json").write_text(json.dumps({
+        "wavemaker": {"period_s": T, "depth_m": h, "x_m": xp, "ramp_periods": 2.0},
+        "domain": {"x_max_m": x_wall}, "fluid": {"gravity_m_s2": 9.81}}))
+    res = regular_reflection(tmp_path)
+    assert res["generated_m"] == pytest.approx(0.02, rel=1e-3)
+    assert res["paddle_reflection"] == pytest.approx(0.3, abs=1e-3)
+    assert res["wall_reflection"] == pytest.approx(0.015 / abs(G + 0.3 * R * np.exp(2.2j)), rel=1e-3)
+    assert res["envelope_spread"] == pytest.approx(0.0, abs=1e-3)
+    assert np.mean(res["envelope_m"]) == pytest.approx(0.06, rel=1e-3)
+
+
 def test_absorption_gain_and_the_face_elevation_of_each_motion():
     """eq. (A1): G = omega / F(kh) at a wave's period, sqrt(g/h) without one. The elevation
     an absorbing paddle expects at its face: H/2 cos(omega t) for regular waves once the

@@ -712,6 +712,69 @@ def paddle_reflection(run_dir: Path, half_window_s: float = REFLECTION_HALF_WIND
     return out
 
 
+def regular_reflection(run_dir: Path, pair=("A", "B"), window_periods: int = 2,
+                       envelope_gauge: str = "W", envelope_periods: int = 20) -> dict:
+    """How much of a regular wave that came back from the end wall the paddle sends out
+    again. In windows of `window_periods` periods, stepping one period, the two-gauge
+    split (waves.incident_reflected_complex) at the pair's first gauge gives the wave
+    going to the wall, I(t), and the one coming back, R(t). Before the first reflection
+    reaches the gauge, I is the paddle's own wave G (the clean windows: the ramp over and
+    its front past the gauge, the reflection's front not yet back, both at the group
+    velocity). Once the reflection is there, whatever I gains over G is the returning
+    wave sent out again: the paddle's reflection coefficient, window by window,
+    K_p = |I - G| / |R| (linear superposition; what the scheme's damping takes of the
+    re-reflected wave on its way gauge - paddle - gauge is not put back, so K_p reads
+    low by that share).
+    The standing-wave envelope: the first-harmonic height at `envelope_gauge` (by the
+    wall), period by period over the last `envelope_periods` periods."""
+    from mpsfloe import waves
+    from mpsfloe.wave_target import group_velocity_m_s
+    run_dir = Path(run_dir)
+    case = json.loads((run_dir / "case.json").read_text())
+    w = case["wavemaker"]
+    period, depth = w["period_s"], w["depth_m"]
+    g = read_csv(run_dir / "gauges.csv")
+    series = {}
+    for name in (*pair, envelope_gauge):
+        sel = g["gauge"] == name
+        series[name] = (g["time_s"][sel], g["eta_m"][sel], float(g["x_m"][sel][0]))
+    (t, e1, x1), (_, e2, x2) = series[pair[0]], series[pair[1]]
+    cg = group_velocity_m_s(period, depth, case["fluid"]["gravity_m_s2"])
+    x_wall = case["domain"]["x_max_m"]
+    clean_from = w["ramp_periods"] * period + (x2 - w["x_m"]) / cg
+    back_at = (2.0 * x_wall - w["x_m"] - x1) / cg
+    steady_from = back_at + 2.0 * (x1 - w["x_m"]) / cg + window_periods * period
+    starts = np.arange(0.0, t[-1] - window_periods * period + 1e-9, period)
+    windows = []
+    for t0 in starts:
+        sel = (t >= t0 - 1e-9) & (t <= t0 + window_periods * period + 1e-9)
+        i_c, r_c = waves.incident_reflected_complex(t[sel], e1[sel], e2[sel], period, x2 - x1, depth)
+        windows.append((t0, i_c, r_c))
+    clean = [i for t0, i, _ in windows if t0 >= clean_from and t0 + window_periods * period <= back_at]
+    if not clean:
+        raise ValueError(f"no clean window at {pair[0]}: the ramp ends at {clean_from:.2f} s and the "
+                         f"reflection is back at {back_at:.2f} s; lengthen the tank")
+    generated = complex(np.mean(clean))
+    late = [(t0, i, r) for t0, i, r in windows if t0 >= steady_from]
+    k_p = np.array([abs(i - generated) / abs(r) for _, i, r in late])
+    ts, es, _ = series[envelope_gauge]
+    omega = 2.0 * math.pi / period
+    env = []
+    for t0 in np.arange(ts[-1] - envelope_periods * period, ts[-1] - period + 1e-9, period):
+        sel = (ts >= t0 - 1e-9) & (ts <= t0 + period + 1e-9)
+        env.append(float(2.0 * abs(2.0 * np.trapezoid(es[sel] * np.exp(-1j * omega * ts[sel]), ts[sel])
+                                   / (ts[sel][-1] - ts[sel][0]))))
+    env = np.array(env)
+    return {"pair": list(pair), "group_velocity_m_s": cg, "clean_from_s": clean_from, "back_at_s": back_at,
+            "steady_from_s": steady_from, "generated_m": abs(generated),
+            "window_start_s": [float(x[0]) for x in windows],
+            "incident_m": [abs(x[1]) for x in windows], "reflected_m": [abs(x[2]) for x in windows],
+            "paddle_reflection": float(np.median(k_p)) if k_p.size else math.nan,
+            "paddle_reflection_range": [float(k_p.min()), float(k_p.max())] if k_p.size else [],
+            "wall_reflection": float(np.median([abs(r) / abs(i) for _, i, r in late])) if late else math.nan,
+            "envelope_m": env.tolist(), "envelope_spread": float((env.max() - env.min()) / env.mean())}
+
+
 FLUME_GAUGES = ("A", "B", "C", "D")
 
 

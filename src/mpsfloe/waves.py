@@ -308,14 +308,15 @@ def tapered(t_s, eta_m, ramp_s: float) -> np.ndarray:
     return np.asarray(eta_m, dtype=float) * np.where(edge < 1.0, 0.5 * (1.0 - np.cos(math.pi * np.clip(edge, 0, 1))), 1.0)
 
 
-def incident_reflected(t_s: np.ndarray, eta1_m: np.ndarray, eta2_m: np.ndarray, period_s: float,
-                       separation_m: float, depth_m: float, g_m_s2: float = 9.81) -> tuple[float, float]:
-    """Amplitudes (incident, reflected) of a regular wave from two gauges separation_m
-    apart along its direction (the second further from the paddle), by the two-gauge
-    method of Goda & Suzuki (1976): with Z_j the complex amplitude of gauge j at omega
-    over the whole periods of the record, eta = Re[(I e^(-ikx) + R e^(ikx)) e^(i omega t)]
-    gives I = (Z1 e^(ik dl) - Z2) / (2 i sin(k dl)) and R = Z1 - I (x from gauge 1). Needs
-    k dl away from multiples of pi."""
+def incident_reflected_complex(t_s: np.ndarray, eta1_m: np.ndarray, eta2_m: np.ndarray, period_s: float,
+                               separation_m: float, depth_m: float, g_m_s2: float = 9.81) -> tuple[complex, complex]:
+    """Complex amplitudes (I, R) at the first gauge of a regular wave from two gauges
+    separation_m apart along its direction (the second further from the paddle), by the
+    two-gauge method of Goda & Suzuki (1976): with Z_j the complex amplitude of gauge j at
+    omega over the whole periods of the record (phase from t = 0, so windows of one record
+    compare), eta = Re[(I e^(-ikx) + R e^(ikx)) e^(i omega t)] gives
+    I = (Z1 e^(ik dl) - Z2) / (2 i sin(k dl)) and R = Z1 - I (x from gauge 1). Needs k dl
+    away from multiples of pi."""
     t = np.asarray(t_s, dtype=float)
     omega = 2.0 * math.pi / period_s
     whole = t <= t[0] + math.floor((t[-1] - t[0]) / period_s + 1e-9) * period_s
@@ -325,7 +326,16 @@ def incident_reflected(t_s: np.ndarray, eta1_m: np.ndarray, eta2_m: np.ndarray, 
     z2 = 2.0 * np.trapezoid(e2 * phase, t) / (t[-1] - t[0])
     kdl = linear_wavenumber(period_s, depth_m, g_m_s2) * separation_m
     incident = (z1 * np.exp(1j * kdl) - z2) / (2j * math.sin(kdl))
-    return float(abs(incident)), float(abs(z1 - incident))
+    return complex(incident), complex(z1 - incident)
+
+
+def incident_reflected(t_s: np.ndarray, eta1_m: np.ndarray, eta2_m: np.ndarray, period_s: float,
+                       separation_m: float, depth_m: float, g_m_s2: float = 9.81) -> tuple[float, float]:
+    """Amplitudes (incident, reflected) of a regular wave by the two-gauge method
+    (incident_reflected_complex)."""
+    incident, reflected = incident_reflected_complex(t_s, eta1_m, eta2_m, period_s, separation_m,
+                                                     depth_m, g_m_s2)
+    return abs(incident), abs(reflected)
 
 
 def breaking_warning(height_m: float, depth_m: float, wavelength_m: float | None) -> str | None:
