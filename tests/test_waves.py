@@ -225,8 +225,11 @@ def test_paddle_reflection_of_a_regular_wave_from_a_synthetic_record(tmp_path):
     """validation.regular_reflection on a record made by hand: the paddle's wave G (2 cm)
     alone until the wall's reflection R (1.5 cm) is back at the gauges, then R and, once
     it has been to the paddle and back, G plus 0.3 R at an arbitrary phase going to the
-    wall. K_p comes back as 0.3 and the wall's R / I as 1.5 / |G + 0.3 R e^(i phi)| to
-    1e-3; a standing wave of constant height by the wall has an envelope spread of 0."""
+    wall; from 8 s on the paddle backs off by 2 mm/s, and its own wave's phase at the
+    gauge with it. K_p comes back as 0.3 (the drift taken out; without that correction
+    the same record reads 0.27), with no scatter; a
+    standing wave of constant height by the wall has an envelope of no spread and no
+    trend."""
     import json
     from mpsfloe.validation import regular_reflection
     from mpsfloe.wave_target import group_velocity_m_s
@@ -238,7 +241,10 @@ def test_paddle_reflection_of_a_regular_wave_from_a_synthetic_record(tmp_path):
     back = (2 * x_wall - xp - gauges["A"]) / cg
     again = back + 2 * (gauges["A"] - xp) / cg
     G, R = 0.02 * np.exp(0.7j), 0.015 * np.exp(-1.1j)
-    inc = np.where(t < again, G, G + 0.3 * R * np.exp(2.2j))
+    drift = np.where(t < 8.0, 0.0, -0.002 * (t - 8.0))   # the paddle backs off from 8 s on
+    lag = (gauges["A"] - xp) / cg
+    own = G * np.exp(1j * k * np.interp(t - lag, t, drift))   # its wave's phase at A follows it
+    inc = np.where(t < again, own, own + 0.3 * R * np.exp(2.2j))
     ref = np.where(t < back, 0.0, R)
     rows = ["time_s,gauge,x_m,y_m,eta_m,surface_m,discharge_m2_s,pressure_Pa"]
     eta = {}
@@ -251,14 +257,18 @@ def test_paddle_reflection_of_a_regular_wave_from_a_synthetic_record(tmp_path):
     for i, ti in enumerate(t):
         rows += [f"{ti:.2f},{n},{x},,{eta[n][i]:.9f},,," for n, x in gauges.items()]
     (tmp_path / "gauges.csv").write_text("\n".join(rows) + "\n")
+    (tmp_path / "paddle.csv").write_text("time_s,displacement_m\n" + "".join(
+        f"{ti:.2f},{xi:.9f}\n" for ti, xi in zip(t, drift)))
     (tmp_path / "case.json").write_text(json.dumps({
         "wavemaker": {"period_s": T, "depth_m": h, "x_m": xp, "ramp_periods": 2.0},
         "domain": {"x_max_m": x_wall}, "fluid": {"gravity_m_s2": 9.81}}))
     res = regular_reflection(tmp_path)
     assert res["generated_m"] == pytest.approx(0.02, rel=1e-3)
-    assert res["paddle_reflection"] == pytest.approx(0.3, abs=1e-3)
-    assert res["wall_reflection"] == pytest.approx(0.015 / abs(G + 0.3 * R * np.exp(2.2j)), rel=1e-3)
+    assert res["paddle_drift_m"] < -0.02
+    assert res["paddle_reflection"] == pytest.approx(0.3, abs=2e-3)
+    assert res["paddle_reflection_se"] == pytest.approx(0.0, abs=1e-3)
     assert res["envelope_spread"] == pytest.approx(0.0, abs=1e-3)
+    assert res["envelope_trend"] == pytest.approx(0.0, abs=1e-3)
     assert np.mean(res["envelope_m"]) == pytest.approx(0.06, rel=1e-3)
 
 

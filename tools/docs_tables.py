@@ -275,6 +275,28 @@ def paddle_absorption_table(res: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def regular_absorption_table(res: dict) -> str:
+    """Regular waves against a vertical end wall, with and without the paddle's
+    absorption (validation.run_regular_absorption, regular_reflection)."""
+    runs = res.get("regular_absorption")
+    if not runs:
+        return "(not measured yet: run `mpsfloe validate --only regular_absorption`)\n"
+    first = next(iter(runs.values()))
+    lines = [f"At gauge A (0.7 m from the paddle), two-period windows: the paddle's own wave G over "
+             f"{first['clean_from_s']:.1f}-{first['back_at_s']:.1f} s, the means <I>, <R> over the windows "
+             f"from {first['steady_from_s']:.1f} s on; by the wall (W), the first harmonic period by period "
+             "over the last 20 periods:", "",
+             "| paddle | G | abs(<I>) / G - 1 | wall's abs(<R> / <I>) at A | paddle's reflection K_p (eq. K1) | "
+             "height by the wall: mean, spread, trend over the 20 periods |", "|---|---|---|---|---|---|"]
+    for label, r in runs.items():
+        env = r["envelope_m"]
+        lines.append(f"| {label} | {100 * r['generated_m']:.2f} cm | {pct(r['incident_change'])} | "
+                     f"{r['wall_reflection']:.2f} | **{r['paddle_reflection']:.2f}** +- {r['paddle_reflection_se']:.2f} | "
+                     f"{100 * sum(env) / len(env):.2f} cm, {100 * r['envelope_spread']:.0f} %, "
+                     f"{pct(r['envelope_trend'], 0)} |")
+    return "\n".join(lines) + "\n"
+
+
 def flume_table(res: dict) -> str:
     """Regular waves in the flume with a beach, per scheme (validation.run_flume)."""
     runs = res.get("flume")
@@ -334,6 +356,7 @@ TARGETS = {"validation": (ROOT / "README.md", readme_validation),
            "paddle_theory": (ROOT / "docs" / "validation.md", paddle_theory_table),
            "paddle_absorption": (ROOT / "docs" / "validation.md", paddle_absorption_table),
            "flume": (ROOT / "docs" / "validation.md", flume_table),
+           "regular_absorption": (ROOT / "docs" / "validation.md", regular_absorption_table),
            "focused_group": (ROOT / "docs" / "validation.md", focused_group_table),
            "sloshing": (ROOT / "docs" / "validation.md", sloshing_table)}
 

@@ -716,17 +716,27 @@ def regular_reflection(run_dir: Path, pair=("A", "B"), window_periods: int = 2,
                        envelope_gauge: str = "W", envelope_periods: int = 20) -> dict:
     """How much of a regular wave that came back from the end wall the paddle sends out
     again. In windows of `window_periods` periods, stepping one period, the two-gauge
-    split (waves.incident_reflected_complex) at the pair's first gauge gives the wave
-    going to the wall, I(t), and the one coming back, R(t). Before the first reflection
-    reaches the gauge, I is the paddle's own wave G (the clean windows: the ramp over and
-    its front past the gauge, the reflection's front not yet back, both at the group
-    velocity). Once the reflection is there, whatever I gains over G is the returning
-    wave sent out again: the paddle's reflection coefficient, window by window,
-    K_p = |I - G| / |R| (linear superposition; what the scheme's damping takes of the
-    re-reflected wave on its way gauge - paddle - gauge is not put back, so K_p reads
-    low by that share).
-    The standing-wave envelope: the first-harmonic height at `envelope_gauge` (by the
-    wall), period by period over the last `envelope_periods` periods."""
+    split (waves.incident_reflected_complex, phases from t = 0) at the pair's first gauge
+    gives the wave going to the wall, I(t), and the one coming back, R(t). Before the
+    first reflection reaches the gauge, I is the paddle's own wave G (the clean windows:
+    the ramp over and its front past the gauge, the reflection's front not yet back, both
+    at the group velocity). Once the reflection has been to the paddle and back, whatever
+    I gains over the paddle's own wave is the returning wave sent out again, phase-locked
+    to the paddle in a regular train. An absorbing paddle drifts back a few centimetres
+    (it answers the mean level at its face too), which moves its own wave's phase at the
+    gauge: in window w that wave is G_w = G exp(i k D_w), D_w the paddle's mean
+    displacement over the window, taken a travel time (x1 - x_paddle) / c_g earlier,
+    less its mean over the clean windows. So from the means over the later windows (the
+    noise of single windows averages out) the paddle's reflection coefficient is
+
+        K_p = |<I_w - G_w>| / |<R_w>|                                       (K1)
+
+    with its standard error from the windows' scatter. Linear superposition; what the
+    scheme's damping takes of the re-reflected wave on its way gauge - paddle - gauge is
+    not put back, so K_p reads low by that share. The standing-wave envelope: the
+    first-harmonic height at `envelope_gauge` (by the wall), period by period over the
+    last `envelope_periods` periods, its spread (max - min over the mean) and its trend
+    (a straight line's change over those periods, over the mean)."""
     from mpsfloe import waves
     from mpsfloe.wave_target import group_velocity_m_s
     run_dir = Path(run_dir)
@@ -744,19 +754,25 @@ def regular_reflection(run_dir: Path, pair=("A", "B"), window_periods: int = 2,
     clean_from = w["ramp_periods"] * period + (x2 - w["x_m"]) / cg
     back_at = (2.0 * x_wall - w["x_m"] - x1) / cg
     steady_from = back_at + 2.0 * (x1 - w["x_m"]) / cg + window_periods * period
-    starts = np.arange(0.0, t[-1] - window_periods * period + 1e-9, period)
+    paddle = read_csv(run_dir / "paddle.csv")
+    lag = (x1 - w["x_m"]) / cg
     windows = []
-    for t0 in starts:
+    for t0 in np.arange(0.0, t[-1] - window_periods * period + 1e-9, period):
         sel = (t >= t0 - 1e-9) & (t <= t0 + window_periods * period + 1e-9)
-        i_c, r_c = waves.incident_reflected_complex(t[sel], e1[sel], e2[sel], period, x2 - x1, depth)
-        windows.append((t0, i_c, r_c))
-    clean = [i for t0, i, _ in windows if t0 >= clean_from and t0 + window_periods * period <= back_at]
-    if not clean:
-        raise ValueError(f"no clean window at {pair[0]}: the ramp ends at {clean_from:.2f} s and the "
-                         f"reflection is back at {back_at:.2f} s; lengthen the tank")
-    generated = complex(np.mean(clean))
-    late = [(t0, i, r) for t0, i, r in windows if t0 >= steady_from]
-    k_p = np.array([abs(i - generated) / abs(r) for _, i, r in late])
+        at_paddle = (paddle["time_s"] >= t0 - lag) & (paddle["time_s"] <= t0 + window_periods * period - lag)
+        windows.append((t0, *waves.incident_reflected_complex(t[sel], e1[sel], e2[sel], period, x2 - x1, depth),
+                        float(np.mean(paddle["displacement_m"][at_paddle]))))
+    clean = [(i, xi) for t0, i, _, xi in windows if t0 >= clean_from and t0 + window_periods * period <= back_at]
+    late = [(i, r, xi) for t0, i, r, xi in windows if t0 >= steady_from]
+    if not clean or len(late) < 2:
+        raise ValueError(f"regular_reflection: no clean window at {pair[0]} (the ramp ends at {clean_from:.2f} s, "
+                         f"the reflection is back at {back_at:.2f} s) or under two windows after "
+                         f"{steady_from:.2f} s: lengthen the tank or the run")
+    generated = complex(np.mean([i for i, _ in clean]))
+    k = waves.linear_wavenumber(period, depth, case["fluid"]["gravity_m_s2"])
+    drift = np.array([x[2] for x in late]) - np.mean([xi for _, xi in clean])
+    inc, ref = np.array([x[0] for x in late]), np.array([x[1] for x in late])
+    sent_again = inc - generated * np.exp(1j * k * drift)
     ts, es, _ = series[envelope_gauge]
     omega = 2.0 * math.pi / period
     env = []
@@ -765,14 +781,38 @@ def regular_reflection(run_dir: Path, pair=("A", "B"), window_periods: int = 2,
         env.append(float(2.0 * abs(2.0 * np.trapezoid(es[sel] * np.exp(-1j * omega * ts[sel]), ts[sel])
                                    / (ts[sel][-1] - ts[sel][0]))))
     env = np.array(env)
+    slope = np.polyfit(np.arange(env.size), env, 1)[0]
     return {"pair": list(pair), "group_velocity_m_s": cg, "clean_from_s": clean_from, "back_at_s": back_at,
             "steady_from_s": steady_from, "generated_m": abs(generated),
             "window_start_s": [float(x[0]) for x in windows],
             "incident_m": [abs(x[1]) for x in windows], "reflected_m": [abs(x[2]) for x in windows],
-            "paddle_reflection": float(np.median(k_p)) if k_p.size else math.nan,
-            "paddle_reflection_range": [float(k_p.min()), float(k_p.max())] if k_p.size else [],
-            "wall_reflection": float(np.median([abs(r) / abs(i) for _, i, r in late])) if late else math.nan,
-            "envelope_m": env.tolist(), "envelope_spread": float((env.max() - env.min()) / env.mean())}
+            "paddle_drift_m": float(drift.mean()),
+            "paddle_reflection": float(abs(sent_again.mean()) / abs(ref.mean())),
+            "paddle_reflection_se": float(np.std(sent_again) / math.sqrt(sent_again.size) / abs(ref.mean())),
+            "incident_change": float(abs(inc.mean()) / abs(generated) - 1.0),
+            "wall_reflection": float(abs(ref.mean()) / abs(inc.mean())),
+            "envelope_m": env.tolist(), "envelope_spread": float((env.max() - env.min()) / env.mean()),
+            "envelope_trend": float(slope * (env.size - 1) / env.mean())}
+
+
+REGULAR_ABSORPTION_WALL_M = 3.5   # the end wall of run_regular_absorption's tank
+
+
+def run_regular_absorption(run_dir: Path, absorption: bool, spacing_m: float = 0.01,
+                           end_time_s: float = 30.0, overrides=()) -> dict:
+    """The wave_flume's regular wave (H = 4.5 cm, T = 1 s, kh = 1.04) against a vertical
+    end wall REGULAR_ABSORPTION_WALL_M from the tank's start, no beach, to end_time_s,
+    with or without the paddle's active absorption; gauges P (0.3 m from the paddle), A
+    and B (a quarter wavelength apart) and W by the wall; regular_reflection of the
+    record."""
+    x = REGULAR_ABSORPTION_WALL_M
+    run_case("wave_flume", run_dir, [
+        f"domain.x_max_m={x}", f"solids.0.x_max_m={x}", f"fluid_regions.0.x_max_m={x}", "damping_zones=[]",
+        f"time.end_time_s={end_time_s}", "output.vtu=false", f"particles.spacing_m={spacing_m}",
+        f"wavemaker.absorption={'true' if absorption else 'false'}",
+        f"gauges=[{{name='P', x_m=0.6}}, {{name='A', x_m=1.0}}, {{name='B', x_m=1.3031}}, "
+        f"{{name='W', x_m={x - 0.05:.2f}}}]", *overrides])
+    return regular_reflection(run_dir)
 
 
 FLUME_GAUGES = ("A", "B", "C", "D")
@@ -939,6 +979,28 @@ def plot_absorption(runs: dict[str, Path], path: Path) -> None:
     plt.close(fig)
 
 
+def plot_regular_absorption(results: dict[str, dict], path: Path) -> None:
+    """Per run: the wave going to the wall, I, and the one coming back, R, at gauge A
+    window by window (regular_reflection), and the paddle's own wave G as a line."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for (label, r), colour in zip(results.items(), ("tab:blue", "tab:red")):
+        t = np.array(r["window_start_s"]) + 1.0
+        ax.plot(t, 100 * np.array(r["incident_m"]), color=colour, label=f"{label}: to the wall, I")
+        ax.plot(t, 100 * np.array(r["reflected_m"]), color=colour, ls="--", label=f"{label}: back from it, R")
+        ax.axhline(100 * r["generated_m"], color=colour, lw=0.6, ls=":")
+    first = next(iter(results.values()))
+    ax.axvspan(first["clean_from_s"], first["back_at_s"], color="0.9", label="G: the paddle's wave alone")
+    ax.set_xlabel("time (s), centre of a two-period window")
+    ax.set_ylabel("amplitude at A (cm)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def plot_gauges(run_dir: Path, height_m: float, path: Path, title: str) -> None:
     import matplotlib
     matplotlib.use("Agg")
@@ -992,7 +1054,7 @@ def plot_channel(run_dir: Path, path: Path) -> None:
 
 
 VALIDATIONS = ("hydrostatic", "still_water", "plate", "impact", "dam_break", "channel", "waves", "focused_group",
-               "sloshing")
+               "sloshing", "regular_absorption")
 
 # the sloshing runs of `mpsfloe validate --only sloshing`: label -> (d, overrides)
 SLOSHING_RUNS = {"standard, d = 1 cm": (0.01, []), "standard, d = 0.5 cm": (0.005, []),
@@ -1089,5 +1151,10 @@ def validate_all(out_dir: Path, only=None) -> dict:
             summary["sloshing"] = {label: run_sloshing(runs[label], d, 8.0, over)
                                    for label, (d, over) in SLOSHING_RUNS.items()}
             plot_sloshing(runs, out_dir / "sloshing.png")
+        if "regular_absorption" in wanted:
+            summary["regular_absorption"] = {
+                label: run_regular_absorption(Path(tmp) / f"regular_{on}", on)
+                for label, on in (("absorbing paddle", True), ("paddle without absorption", False))}
+            plot_regular_absorption(summary["regular_absorption"], out_dir / "regular_absorption.png")
     results_path.write_text(json.dumps(summary, indent=2) + "\n")
     return summary
