@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from mpsfloe.cli import main
-from mpsfloe.ensemble.plan import Perturbation, grid, parse_vary, plan, split_values
+from mpsfloe.ensemble.plan import Perturbation, grid, lattice_notes, parse_vary, plan, split_values
 from mpsfloe.ensemble.stats import point_statistics, wilson_interval
 
 TINY = str(Path(__file__).parent / "cases" / "tiny_plate.toml")
@@ -79,6 +79,20 @@ def test_members_differ_in_seed_only(tmp_path):
     linked = plan(TINY, tmp_path, 1, [], parse_vary(["bodies.0.velocity_m_s.0+fluid_regions.0.velocity_m_s.0=0.2"]),
                   Perturbation(1e-3, 0.0))[0].setup
     assert linked["bodies"][0]["velocity_m_s"] == [0.2, 0.0] and linked["fluid_regions"][0]["velocity_m_s"] == [0.2, 0.0]
+
+
+def test_a_swept_edge_between_lattice_faces_is_reported_once_with_its_grid_point(tmp_path):
+    """channel_current at d = 2 cm swept over the plate's underside 0.44 / 0.43 / 0.42 m:
+    the lattice builds 0.43 at 0.44 (so two grid points build the same plate), which the
+    sweep reports before it runs, naming the grid point; the water's 0.45 -> 0.44 m, the
+    same at every point, once."""
+    members = plan("channel_current", tmp_path, 2, ["particles.spacing_m=0.02"],
+                   parse_vary(["solids.1.y_min_m=0.44,0.43,0.42"]), Perturbation(1e-3, 0.0))
+    notes = lattice_notes("channel_current", members)
+    moved = [n for n in notes if "y_min_m 0.43 -> 0.44 m" in n]
+    assert len(moved) == 1 and moved[0].startswith("at solids.1.y_min_m = 0.43: solids.1 (structure)")
+    assert sum("fluid_regions.0 (channel)" in n for n in notes) == 1
+    assert not any("y_min_m 0.42" in n or "y_min_m 0.44 ->" in n for n in notes)
 
 
 @pytest.mark.parametrize("args, message", [

@@ -68,3 +68,27 @@ def test_start_jitter_moves_only_fluid_within_its_bound_and_follows_the_seed():
     assert np.all(shift[~fluid] == 0.0)                    # walls and dummies stay on the lattice
     assert np.array_equal(a.pos_m, b.pos_m)                # the same seed, the same start
     assert not np.array_equal(a.pos_m, c.pos_m)            # another seed, another member
+
+
+def test_an_edge_between_lattice_faces_is_warned_about_with_where_it_goes():
+    """Faces lie on multiples of d. channel_current's plate (underside 0.43 m, top 0.47 m)
+    and water (0.45 m deep) are exact at d = 1 cm and silent; at d = 2 cm the lattice
+    builds the plate from 0.44 to 0.46 m and the water 0.44 m deep (the plate's
+    underside at the surface), and the warnings say so, naming the keys and where each
+    edge went; their particles are indeed there. Edges outside the domain and a tank's
+    open top are not checked."""
+    case, _ = load_case("channel_current")
+    assert not any("lattice" in w for w in build_geometry(case).warnings)
+    case, _ = load_case("channel_current", ["particles.spacing_m=0.02"])
+    geo = build_geometry(case)
+    notes = [w for w in geo.warnings if "lattice" in w]
+    assert len(notes) == 2
+    assert notes[0].startswith("solids.1 (structure)") and "y_min_m 0.43 -> 0.44 m" in notes[0] \
+        and "y_max_m 0.47 -> 0.46 m" in notes[0] and "x_min_m" not in notes[0]
+    assert notes[1].startswith("fluid_regions.0 (channel)") and "y_max_m 0.45 -> 0.44 m" in notes[1]
+    p = geo.particles
+    plate = p.pos_m[p.solid == 1]
+    assert np.isclose(plate[:, 1].min() - 0.01, 0.44) and np.isclose(plate[:, 1].max() + 0.01, 0.46)
+    assert np.isclose(p.pos_m[p.kind == FLUID, 1].max() + 0.01, 0.44)
+    case, _ = load_case("floe_at_rest", ["particles.spacing_m=0.02"])   # its tank's top, 0.45 m, is open
+    assert not any(w.startswith("solids.0") and "lattice" in w for w in build_geometry(case).warnings)

@@ -138,7 +138,7 @@ def cmd_validate(args) -> int:
 
 def cmd_ensemble(args) -> int:
     from mpsfloe.ensemble.driver import ClusterChoice, SchedulerError, run_ensemble, write_outputs
-    from mpsfloe.ensemble.plan import Perturbation, conflicting, grid, parse_vary, plan
+    from mpsfloe.ensemble.plan import Perturbation, conflicting, grid, lattice_notes, parse_vary, plan
     for flag, value in (("--workers", args.workers), ("--threads-per-worker", args.threads_per_worker)):
         if value is not None and value < 1:
             raise CaseError(f"{flag} {value}: give at least 1")
@@ -148,6 +148,8 @@ def cmd_ensemble(args) -> int:
     out = args.out or Path("runs") / f"{case.case.name}_{args.command}"
     case_arg = str(Path(args.case).resolve()) if Path(args.case).suffix == ".toml" else args.case
     members = plan(case_arg, out.resolve(), args.members, args.set, vary, perturbation)
+    for note in lattice_notes(case_arg, members):
+        print(f"warning: {note}", flush=True)
     from mpsfloe.wave_target import shared_paddle_heights
     members, status = _calibrated(case, lambda c: shared_paddle_heights(members, case_arg, say=_say_now))
     if status is not None:

@@ -202,6 +202,29 @@ def too_thin_warnings(thickness: np.ndarray, owner: np.ndarray, solids: list, wa
     return notes
 
 
+def snapped_edges(key: str, region, centres_m: np.ndarray, d: float, domain) -> str | None:
+    """A warning when the lattice moves an axis-aligned edge of a rectangle, a tank (its
+    inner faces; its open top is no face) or a rectangular fluid region: the particles
+    marked for it (centres_m, for a tank the open points inside it) stand for a box whose
+    faces lie half a spacing beyond the outermost centres, on multiples of d; an edge
+    asked between two such faces moves to the next one inwards. Edges outside the domain
+    are not checked. None when no edge moves."""
+    if isinstance(region, Polygon) or len(centres_m) == 0:
+        return None
+    x0, x1, y0, y1 = region.bbox()
+    lo, hi = centres_m.min(axis=0) - 0.5 * d, centres_m.max(axis=0) + 0.5 * d
+    inside = {"x_min_m": (x0, lo[0], x0 > domain.x_min_m), "x_max_m": (x1, hi[0], x1 < domain.x_max_m),
+              "y_min_m": (y0, lo[1], y0 > domain.y_min_m),
+              "y_max_m": (y1, hi[1], y1 < domain.y_max_m and not isinstance(region, Tank))}
+    moved = [f"{edge} {asked:g} -> {got:.4g} m" for edge, (asked, got, check) in inside.items()
+             if check and abs(got - asked) > 1e-6 * d]
+    if not moved:
+        return None
+    return (f"{key} ({region.name or region.type}): the lattice (particles.spacing_m = {d:g} m, faces on "
+            f"multiples of d) moves {', '.join(moved)}; the particles stand for it there. Put the edges "
+            "on multiples of the spacing, or pick a spacing that divides them")
+
+
 def build_geometry(case: Case) -> Geometry:
     """Particles of the fluid regions and solids of a case (bodies are added by bodies.py)."""
     d = case.particles.spacing_m
@@ -223,6 +246,14 @@ def build_geometry(case: Case) -> Geometry:
                                 f"{overlap} lattice points; their union is used")
         solid_index[mask & ~solid] = k
         solid |= mask
+        if isinstance(s, Tank):
+            x0, x1, y0, y1 = s.bbox()
+            marked = pts[~mask & (pts[:, 0] > x0) & (pts[:, 0] < x1) & (pts[:, 1] > y0) & (pts[:, 1] < y1)]
+        else:
+            marked = pts[mask]
+        note = snapped_edges(f"solids.{k}", s, marked, d, dom) if k < len(case.solids) else None
+        if note:
+            geo_warnings.append(note)
         name = s.name or f"{s.type}{k}"
         outlines.append((name, tank_outline(s, case.wall_margin_m) if isinstance(s, Tank) else outline(s)))
     open_ = in_domain & ~solid
@@ -232,8 +263,11 @@ def build_geometry(case: Case) -> Geometry:
                    if open_.any() else np.zeros(lat.shape))
     fluid = np.zeros(len(pts), bool)
     velocity = np.zeros((len(pts), 2))
-    for r in case.fluid_regions:   # a later region's velocity wins where regions overlap
+    for k, r in enumerate(case.fluid_regions):   # a later region's velocity wins where regions overlap
         inside = region_mask(r, pts)
+        note = snapped_edges(f"fluid_regions.{k}", r, pts[inside], d, dom)
+        if note:
+            geo_warnings.append(note)
         fluid |= inside
         velocity[inside] = r.velocity_m_s
     fluid &= open_

@@ -137,6 +137,24 @@ def plan(case_arg: str, out: Path, members: int, overrides: list[str],
     return planned
 
 
+def lattice_notes(case_arg: str, members: list[Member]) -> list[str]:
+    """The geometry's lattice warnings (geometry.snapped_edges) of each grid point's
+    first member, each once, with the grid point it first comes from: a swept edge
+    that falls between lattice faces is built where the next face is, so two grid
+    points can build the same solid (at d = 2 cm, a plate's underside asked at 0.43
+    and at 0.44 m are both built at 0.44 m)."""
+    from mpsfloe.geometry import build_geometry
+    notes: dict[str, str] = {}
+    for m in members:
+        if m.index != 0:
+            continue
+        case, _ = load_case(case_arg, m.overrides)
+        for w in build_geometry(case).warnings:
+            if "lattice" in w and w not in notes:
+                notes[w] = ", ".join(f"{k} = {v}" for k, v in m.values.items())
+    return [f"at {where}: {w}" if where else w for w, where in notes.items()]
+
+
 def conflicting(member: Member) -> str | None:
     """A reason why member's run directory cannot hold this member (it holds a run with
     other settings), or None."""
