@@ -208,7 +208,8 @@ def snapped_edges(key: str, region, centres_m: np.ndarray, d: float, domain) -> 
     marked for it (centres_m, for a tank the open points inside it) stand for a box whose
     faces lie half a spacing beyond the outermost centres, on multiples of d; an edge
     asked between two such faces moves to the next one inwards. Edges outside the domain
-    are not checked. None when no edge moves."""
+    are not checked, nor moves under 5 % of d (a spacing such as 0.006667 m that divides
+    an edge only to its rounding). None when no edge moves."""
     if isinstance(region, Polygon) or len(centres_m) == 0:
         return None
     x0, x1, y0, y1 = region.bbox()
@@ -217,7 +218,7 @@ def snapped_edges(key: str, region, centres_m: np.ndarray, d: float, domain) -> 
               "y_min_m": (y0, lo[1], y0 > domain.y_min_m),
               "y_max_m": (y1, hi[1], y1 < domain.y_max_m and not isinstance(region, Tank))}
     moved = [f"{edge} {asked:g} -> {got:.4g} m" for edge, (asked, got, check) in inside.items()
-             if check and abs(got - asked) > 1e-6 * d]
+             if check and abs(got - asked) > 0.05 * d]   # less is the spacing's own rounding
     if not moved:
         return None
     return (f"{key} ({region.name or region.type}): the lattice (particles.spacing_m = {d:g} m, faces on "
