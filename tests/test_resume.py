@@ -197,12 +197,14 @@ def test_watchdog_speed_limit(tmp_path):
 
 
 def test_watchdog_unconverged_solve_and_huge_step_via_cli(tmp_path):
+    # d = 2.5 cm divides the dam break's column (0.25 x 0.5 m), so the run has no lattice
+    # warning and its stderr is the failure's one line
     for k, (overrides, words) in enumerate([
             (["--set", "solver.max_iterations=1"], "did not converge"),
             (["--set", "time.fixed_dt_s=0.05"], "try a smaller time.courant")]):
         out = tmp_path / f"run{k}"
         p = mpsfloe("run", "dam_break", "--quiet", "--out", str(out), "--end-time", "1.0",
-                    "--set", "particles.spacing_m=0.02", *overrides)
+                    "--set", "particles.spacing_m=0.025", *overrides)
         _, err = p.communicate(timeout=300)
         assert p.returncode == 3, err
         assert words in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
