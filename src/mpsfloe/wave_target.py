@@ -102,8 +102,7 @@ def height_at(t_s: np.ndarray, eta_m: np.ndarray, period_s: float | None) -> flo
     sel = t >= t[-1] - tau - 1e-9
     t, eta = t[sel], eta[sel]
     omega = 2.0 * math.pi / period_s
-    z = 2.0 * np.trapezoid(eta * np.exp(-1j * omega * t), t) / (t[-1] - t[0])
-    return float(2.0 * abs(z))
+    return float(2.0 * abs(waves.complex_amplitude(t, eta, omega)))
 
 
 def _wave_period(case: Case) -> float | None:

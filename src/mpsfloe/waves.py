@@ -308,6 +308,14 @@ def tapered(t_s, eta_m, ramp_s: float) -> np.ndarray:
     return np.asarray(eta_m, dtype=float) * np.where(edge < 1.0, 0.5 * (1.0 - np.cos(math.pi * np.clip(edge, 0, 1))), 1.0)
 
 
+def complex_amplitude(t_s: np.ndarray, eta_m: np.ndarray, omega_rad_s: float) -> complex:
+    """Z = (2 / tau) integral of eta exp(-i omega t) dt over the record's span tau (the
+    trapezoidal rule, phase from t = 0): eta's complex amplitude at omega, its height
+    2 |Z| for a whole number of periods."""
+    t = np.asarray(t_s, dtype=float)
+    return complex(2.0 * np.trapezoid(np.asarray(eta_m, float) * np.exp(-1j * omega_rad_s * t), t) / (t[-1] - t[0]))
+
+
 def incident_reflected_complex(t_s: np.ndarray, eta1_m: np.ndarray, eta2_m: np.ndarray, period_s: float,
                                separation_m: float, depth_m: float, g_m_s2: float = 9.81) -> tuple[complex, complex]:
     """Complex amplitudes (I, R) at the first gauge of a regular wave from two gauges
@@ -320,10 +328,9 @@ def incident_reflected_complex(t_s: np.ndarray, eta1_m: np.ndarray, eta2_m: np.n
     t = np.asarray(t_s, dtype=float)
     omega = 2.0 * math.pi / period_s
     whole = t <= t[0] + math.floor((t[-1] - t[0]) / period_s + 1e-9) * period_s
-    t, e1, e2 = t[whole], np.asarray(eta1_m, float)[whole], np.asarray(eta2_m, float)[whole]
-    phase = np.exp(-1j * omega * t)
-    z1 = 2.0 * np.trapezoid(e1 * phase, t) / (t[-1] - t[0])
-    z2 = 2.0 * np.trapezoid(e2 * phase, t) / (t[-1] - t[0])
+    t = t[whole]
+    z1 = complex_amplitude(t, np.asarray(eta1_m, float)[whole], omega)
+    z2 = complex_amplitude(t, np.asarray(eta2_m, float)[whole], omega)
     kdl = linear_wavenumber(period_s, depth_m, g_m_s2) * separation_m
     incident = (z1 * np.exp(1j * kdl) - z2) / (2j * math.sin(kdl))
     return complex(incident), complex(z1 - incident)
