@@ -78,11 +78,11 @@ def test_an_edge_between_lattice_faces_is_warned_about_with_where_it_goes():
     edge went; their particles are indeed there. Edges outside the domain and a tank's
     open top are not checked."""
     case, _ = load_case("channel_current")
-    assert not any("lattice" in w for w in build_geometry(case).warnings)
+    assert not build_geometry(case).snapped
     case, _ = load_case("channel_current", ["particles.spacing_m=0.02"])
     geo = build_geometry(case)
-    notes = [w for w in geo.warnings if "lattice" in w]
-    assert len(notes) == 2
+    notes = geo.snapped
+    assert len(notes) == 2 and all(n in geo.warnings for n in notes)
     assert notes[0].startswith("solids.1 (structure)") and "y_min_m 0.43 -> 0.44 m" in notes[0] \
         and "y_max_m 0.47 -> 0.46 m" in notes[0] and "x_min_m" not in notes[0]
     assert notes[1].startswith("fluid_regions.0 (channel)") and "y_max_m 0.45 -> 0.44 m" in notes[1]
@@ -91,4 +91,4 @@ def test_an_edge_between_lattice_faces_is_warned_about_with_where_it_goes():
     assert np.isclose(plate[:, 1].min() - 0.01, 0.44) and np.isclose(plate[:, 1].max() + 0.01, 0.46)
     assert np.isclose(p.pos_m[p.kind == FLUID, 1].max() + 0.01, 0.44)
     case, _ = load_case("floe_at_rest", ["particles.spacing_m=0.02"])   # its tank's top, 0.45 m, is open
-    assert not any(w.startswith("solids.0") and "lattice" in w for w in build_geometry(case).warnings)
+    assert not any(w.startswith("solids.0") for w in build_geometry(case).snapped)

@@ -227,9 +227,9 @@ def test_paddle_reflection_of_a_regular_wave_from_a_synthetic_record(tmp_path):
     it has been to the paddle and back, G plus 0.3 R at an arbitrary phase going to the
     wall; from 8 s on the paddle backs off by 2 mm/s, and its own wave's phase at the
     gauge with it. K_p comes back as 0.3 (the drift taken out; without that correction
-    the same record reads 0.27), with no scatter; a
-    standing wave of constant height by the wall has an envelope of no spread and no
-    trend."""
+    the same record reads 0.27), with no scatter; a standing wave by the wall whose
+    height grows by 1 % a second has the envelope's mean, trend and spread of that
+    growth over the last 20 periods."""
     import json
     from mpsfloe.validation import regular_reflection
     from mpsfloe.wave_target import group_velocity_m_s
@@ -249,8 +249,8 @@ def test_paddle_reflection_of_a_regular_wave_from_a_synthetic_record(tmp_path):
     rows = ["time_s,gauge,x_m,y_m,eta_m,surface_m,discharge_m2_s,pressure_Pa"]
     eta = {}
     for name, x in gauges.items():
-        if name == "W":   # a standing wave of constant height by the wall
-            eta[name] = 0.03 * np.cos(omega * t)
+        if name == "W":   # a standing wave by the wall whose height grows 1 % a second
+            eta[name] = 0.03 * (1.0 + 0.01 * t) * np.cos(omega * t)
         else:
             dx = x - gauges["A"]
             eta[name] = np.real((inc * np.exp(-1j * k * dx) + ref * np.exp(1j * k * dx)) * np.exp(1j * omega * t))
@@ -267,9 +267,11 @@ def test_paddle_reflection_of_a_regular_wave_from_a_synthetic_record(tmp_path):
     assert res["paddle_drift_m"] < -0.02
     assert res["paddle_reflection"] == pytest.approx(0.3, abs=2e-3)
     assert res["paddle_reflection_se"] == pytest.approx(0.0, abs=1e-3)
-    assert res["envelope_spread"] == pytest.approx(0.0, abs=1e-3)
-    assert res["envelope_trend"] == pytest.approx(0.0, abs=1e-3)
-    assert np.mean(res["envelope_m"]) == pytest.approx(0.06, rel=1e-3)
+    # the last 20 periods, 10-30 s: heights 0.06 (1 + 0.01 t) at the periods' centres
+    mid = 0.06 * (1.0 + 0.01 * 20.0)
+    assert np.mean(res["envelope_m"]) == pytest.approx(mid, rel=1e-3)
+    assert res["envelope_trend"] == pytest.approx(0.06 * 0.01 * 19 / mid, rel=1e-2)
+    assert res["envelope_spread"] == pytest.approx(0.06 * 0.01 * 19 / mid, rel=1e-2)
 
 
 def test_absorption_gain_and_the_face_elevation_of_each_motion():

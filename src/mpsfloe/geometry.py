@@ -49,6 +49,7 @@ class Geometry:
     particles: Particles
     outlines: list[tuple[str, np.ndarray]] = field(default_factory=list)  # (name, (k,2) polygon)
     warnings: list[str] = field(default_factory=list)
+    snapped: list[str] = field(default_factory=list)   # the warnings of edges the lattice moved (snapped_edges)
     lattice: Lattice | None = None
     solid_depth_d: np.ndarray | None = None   # (ny, nx): spacings into the solids, 0 in open space
 
@@ -234,7 +235,7 @@ def build_geometry(case: Case) -> Geometry:
     dom = case.domain
     in_domain = ((pts[:, 0] > dom.x_min_m) & (pts[:, 0] < dom.x_max_m)
                  & (pts[:, 1] > dom.y_min_m) & (pts[:, 1] < dom.y_max_m))
-    geo_warnings = []
+    geo_warnings, snapped = [], []
     solid = np.zeros(len(pts), bool)
     solid_index = np.full(len(pts), -1, np.int16)
     outlines = []
@@ -254,7 +255,7 @@ def build_geometry(case: Case) -> Geometry:
             marked = pts[mask]
         note = snapped_edges(f"solids.{k}", s, marked, d, dom) if k < len(case.solids) else None
         if note:
-            geo_warnings.append(note)
+            snapped.append(note)
         name = s.name or f"{s.type}{k}"
         outlines.append((name, tank_outline(s, case.wall_margin_m) if isinstance(s, Tank) else outline(s)))
     open_ = in_domain & ~solid
@@ -268,7 +269,7 @@ def build_geometry(case: Case) -> Geometry:
         inside = region_mask(r, pts)
         note = snapped_edges(f"fluid_regions.{k}", r, pts[inside], d, dom)
         if note:
-            geo_warnings.append(note)
+            snapped.append(note)
         fluid |= inside
         velocity[inside] = r.velocity_m_s
     fluid &= open_
@@ -294,5 +295,5 @@ def build_geometry(case: Case) -> Geometry:
     normal = np.concatenate([np.zeros((fluid.sum(), 2)), flat_normals[wall], flat_normals[dummy]])
     owner = np.concatenate([np.full(fluid.sum(), -1), solid_index[wall], solid_index[dummy]])
     particles = Particles.from_arrays(pos, kind, density, vel_m_s=vel, normal_m=normal, solid=owner)
-    return Geometry(particles=particles, outlines=outlines, warnings=geo_warnings, lattice=lat,
-                    solid_depth_d=solid_depth.astype(np.float32))
+    return Geometry(particles=particles, outlines=outlines, warnings=snapped + geo_warnings, snapped=snapped,
+                    lattice=lat, solid_depth_d=solid_depth.astype(np.float32))

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mpsfloe import waves
 from mpsfloe.config import load_case
 from mpsfloe.output.series import read_csv
 from mpsfloe.simulation import Simulation
@@ -608,7 +609,6 @@ def run_short_crest(run_dir: Path, theory: str, height_m: float = 0.03, period_s
     passes G1 at 0.5 m at 1.3 s and G2 at 1 m at 1.65 s): at each gauge the largest eta
     of the run and what linear theory gives there from the paddle's own recorded motion
     (waves.linear_elevation_at), and the crest linear theory gives at the paddle."""
-    from mpsfloe import waves
     run_case("solitary_wave", run_dir, ['wavemaker.wave="cnoidal"', f"wavemaker.height_m={height_m}",
                                         f"wavemaker.period_s={period_s}", f'wavemaker.theory="{theory}"',
                                         "time.end_time_s=1.8", "output.vtu=false", f"particles.spacing_m={spacing_m}",
@@ -639,7 +639,6 @@ def run_focused_group(run_dir: Path, spacing_m: float = 0.01, overrides=()) -> d
     spacing_m, to 6 s (before the end wall's reflection comes back): at gauges 0.5 m,
     1.0 m and at the focus, the largest eta and its time, beside linear theory from the
     paddle's own recorded motion (waves.linear_elevation_at)."""
-    from mpsfloe import waves
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     case, _ = load_case("solitary_wave")
@@ -737,7 +736,6 @@ def regular_reflection(run_dir: Path, pair=("A", "B"), window_periods: int = 2,
     first-harmonic height at `envelope_gauge` (by the wall), period by period over the
     last `envelope_periods` periods, its spread (max - min over the mean) and its trend
     (a straight line's change over those periods, over the mean)."""
-    from mpsfloe import waves
     from mpsfloe.wave_target import group_velocity_m_s
     run_dir = Path(run_dir)
     case = json.loads((run_dir / "case.json").read_text())
@@ -778,12 +776,11 @@ def regular_reflection(run_dir: Path, pair=("A", "B"), window_periods: int = 2,
     env = []
     for t0 in np.arange(ts[-1] - envelope_periods * period, ts[-1] - period + 1e-9, period):
         sel = (ts >= t0 - 1e-9) & (ts <= t0 + period + 1e-9)
-        env.append(float(2.0 * abs(2.0 * np.trapezoid(es[sel] * np.exp(-1j * omega * ts[sel]), ts[sel])
-                                   / (ts[sel][-1] - ts[sel][0]))))
+        env.append(2.0 * abs(waves.complex_amplitude(ts[sel], es[sel], omega)))
     env = np.array(env)
     slope = np.polyfit(np.arange(env.size), env, 1)[0]
     return {"pair": list(pair), "group_velocity_m_s": cg, "clean_from_s": clean_from, "back_at_s": back_at,
-            "steady_from_s": steady_from, "generated_m": abs(generated),
+            "steady_from_s": steady_from, "window_s": window_periods * period, "generated_m": abs(generated),
             "window_start_s": [float(x[0]) for x in windows],
             "incident_m": [abs(x[1]) for x in windows], "reflected_m": [abs(x[2]) for x in windows],
             "paddle_drift_m": float(drift.mean()),
@@ -802,15 +799,16 @@ def run_regular_absorption(run_dir: Path, absorption: bool, spacing_m: float = 0
                            end_time_s: float = 30.0, overrides=()) -> dict:
     """The wave_flume's regular wave (H = 4.5 cm, T = 1 s, kh = 1.04) against a vertical
     end wall REGULAR_ABSORPTION_WALL_M from the tank's start, no beach, to end_time_s,
-    with or without the paddle's active absorption; gauges P (0.3 m from the paddle), A
-    and B (a quarter wavelength apart) and W by the wall; regular_reflection of the
-    record."""
+    with or without the paddle's active absorption; gauges A and B (run_flume's, a
+    quarter wavelength apart) and W 5 cm from the wall; regular_reflection of the record."""
+    case, _ = load_case("wave_flume")
+    k = waves.linear_wavenumber(case.wavemaker.period_s, case.wavemaker.depth_m)
     x = REGULAR_ABSORPTION_WALL_M
     run_case("wave_flume", run_dir, [
         f"domain.x_max_m={x}", f"solids.0.x_max_m={x}", f"fluid_regions.0.x_max_m={x}", "damping_zones=[]",
         f"time.end_time_s={end_time_s}", "output.vtu=false", f"particles.spacing_m={spacing_m}",
         f"wavemaker.absorption={'true' if absorption else 'false'}",
-        f"gauges=[{{name='P', x_m=0.6}}, {{name='A', x_m=1.0}}, {{name='B', x_m=1.3031}}, "
+        f"gauges=[{{name='A', x_m=1.0}}, {{name='B', x_m={1.0 + 0.5 * math.pi / k:.4f}}}, "
         f"{{name='W', x_m={x - 0.05:.2f}}}]", *overrides])
     return regular_reflection(run_dir)
 
@@ -824,7 +822,6 @@ def run_flume(run_dir: Path, height_m: float = 0.045, period_s: float = 1.0, end
     wave_flume case (the solitary_wave tank lengthened to 4.7 m, with a beach over its last
     1.5 m): gauges A at 1 m (0.7 m from the paddle), B a quarter wavelength further (moved
     with the period), C at 2 m and D at 2.5 m; flume_harmonics of the record."""
-    from mpsfloe import waves
     case, _ = load_case("wave_flume")
     k = waves.linear_wavenumber(period_s, case.wavemaker.depth_m)
     x = dict(zip(FLUME_GAUGES, (1.0, 1.0 + 0.5 * math.pi / k, 2.0, 2.5)))
@@ -841,7 +838,6 @@ def flume_harmonics(run_dir: Path, height_m: float, period_s: float, periods: in
     first- and second-harmonic heights 2 |Z_n| at each gauge (Z_n the complex amplitude at
     n omega) relative to the asked H, and the incident height and reflection coefficient
     from A and B (waves.incident_reflected)."""
-    from mpsfloe import waves
     case = json.loads((Path(run_dir) / "case.json").read_text())
     depth = case["wavemaker"]["depth_m"]
     g = read_csv(Path(run_dir) / "gauges.csv")
@@ -855,7 +851,7 @@ def flume_harmonics(run_dir: Path, height_m: float, period_s: float, periods: in
         sel = (g["gauge"] == name) & (g["time_s"] >= start_s - 1e-9) & (g["time_s"] <= t_end + 1e-9)
         t, eta = g["time_s"][sel], g["eta_m"][sel]
         series[name] = (t, eta, float(g["x_m"][sel][0]))
-        z = [2.0 * np.trapezoid(eta * np.exp(-1j * n * omega * t), t) / (t[-1] - t[0]) for n in (1, 2)]
+        z = [waves.complex_amplitude(t, eta, n * omega) for n in (1, 2)]
         out["gauges"][name] = {"x_m": series[name][2], "first": float(2 * abs(z[0])) / height_m,
                                "second": float(2 * abs(z[1])) / height_m}
     (ta, ea, xa), (_, eb, xb) = series["A"], series["B"]
@@ -909,8 +905,7 @@ def standing_mode_fit(t: np.ndarray, amp: np.ndarray, length_m: float, depth_m: 
     per_period = []
     for i in range(int(t[-1] / period + 1e-9)):
         sel = (t >= i * period - 1e-9) & (t <= (i + 1) * period + 1e-9)
-        z = 2.0 * np.trapezoid(amp[sel] * np.exp(-1j * omega_lin * t[sel]), t[sel]) / (t[sel][-1] - t[sel][0])
-        per_period.append(float(abs(z)))
+        per_period.append(abs(waves.complex_amplitude(t[sel], amp[sel], omega_lin)))
     group = omega_lin / k * 0.5 * (1.0 + 2.0 * k * depth_m / math.sinh(2.0 * k * depth_m))
     return {"length_m": length_m, "depth_m": depth_m, "kh": float(k * depth_m),
             "initial_amplitude_m": float(amp[0]), "fit_amplitude_m": float(abs(a0)),
@@ -987,12 +982,14 @@ def plot_regular_absorption(results: dict[str, dict], path: Path) -> None:
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(8, 4))
     for (label, r), colour in zip(results.items(), ("tab:blue", "tab:red")):
-        t = np.array(r["window_start_s"]) + 1.0
+        t = np.array(r["window_start_s"]) + 0.5 * r["window_s"]
         ax.plot(t, 100 * np.array(r["incident_m"]), color=colour, label=f"{label}: to the wall, I")
         ax.plot(t, 100 * np.array(r["reflected_m"]), color=colour, ls="--", label=f"{label}: back from it, R")
         ax.axhline(100 * r["generated_m"], color=colour, lw=0.6, ls=":")
     first = next(iter(results.values()))
-    ax.axvspan(first["clean_from_s"], first["back_at_s"], color="0.9", label="G: the paddle's wave alone")
+    half = 0.5 * first["window_s"]   # the centres of the clean windows
+    ax.axvspan(first["clean_from_s"] + half, first["back_at_s"] - half, color="0.9",
+               label="G: the paddle's wave alone")
     ax.set_xlabel("time (s), centre of a two-period window")
     ax.set_ylabel("amplitude at A (cm)")
     ax.legend(fontsize=7)

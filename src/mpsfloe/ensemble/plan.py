@@ -138,7 +138,7 @@ def plan(case_arg: str, out: Path, members: int, overrides: list[str],
 
 
 def lattice_notes(case_arg: str, members: list[Member]) -> list[str]:
-    """The geometry's lattice warnings (geometry.snapped_edges) of each grid point's
+    """The geometry's moved-edge warnings (geometry.snapped_edges) of each grid point's
     first member, each once, with the grid point it first comes from: a swept edge
     that falls between lattice faces is built where the next face is, so two grid
     points can build the same solid (at d = 2 cm, a plate's underside asked at 0.43
@@ -149,9 +149,8 @@ def lattice_notes(case_arg: str, members: list[Member]) -> list[str]:
         if m.index != 0:
             continue
         case, _ = load_case(case_arg, m.overrides)
-        for w in build_geometry(case).warnings:
-            if "lattice" in w and w not in notes:
-                notes[w] = ", ".join(f"{k} = {v}" for k, v in m.values.items())
+        for w in build_geometry(case).snapped:
+            notes.setdefault(w, ", ".join(f"{k} = {v}" for k, v in m.values.items()))
     return [f"at {where}: {w}" if where else w for w, where in notes.items()]
 
 
