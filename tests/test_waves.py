@@ -308,7 +308,7 @@ def test_an_absorbing_paddle_moves_with_the_wave_that_reaches_it():
     from mpsfloe.state import FLUID, PADDLE, Particles
     d, h = 0.01, 0.2
     cfg = WavemakerCfg(x_m=0.1, y_min_m=0.0, y_max_m=0.3, depth_m=h, wave="still", absorption=True,
-                       absorption_filter_s=0.001)
+                       absorption_filter_s=0.001, absorption_drift_s=0.0)
     paddle = Paddle(cfg, waves.PaddleMotion(np.array([0.0, 1.0]), np.zeros(2), "still"), d, n0=6.0, g_m_s2=9.81)
     X, Y = np.meshgrid(0.1 + (np.arange(10) + 0.5) * d, (np.arange(20) + 0.5) * d)
     fluid = np.column_stack([X.ravel(), Y.ravel()])
@@ -329,6 +329,72 @@ def test_an_absorbing_paddle_moves_with_the_wave_that_reaches_it():
     assert paddle.velocity_m_s == pytest.approx(expected, rel=1e-6)
     assert paddle.displacement_m == pytest.approx(paddle.absorbed_m) and paddle.absorbed_m < 0
     assert (s.pos_m[s.kind == PADDLE, 0] - x_before) == pytest.approx(paddle.displacement_m)
+
+
+def test_the_drift_correction_holds_the_mean_position_and_passes_the_wave():
+    """Eq. (A2): with no drift correction the absorption's displacement is the plain
+    integral of u_a; with time constant tau a steady u_a moves the paddle by
+    u_a tau (1 - exp(-t / tau)) (exact, whatever the step), and a correction at period
+    T comes through with the gain omega tau / sqrt(1 + (omega tau)^2) of a first-order
+    high-pass (to 1e-3 of the wave's): at tau = 10 T the wave's correction is kept to
+    1.3e-4 while a steady offset can move the paddle by u_a tau at most."""
+    assert waves.drift_corrected_absorption(0.02, 0.1, 1e-3, 0.0) == pytest.approx((0.02, 0.1 + 2e-5))
+    tau, u_a = 5.0, -0.01
+    for dt in (1e-3, 0.05):
+        x = 0.0
+        for _ in range(int(round(20.0 / dt))):
+            _, x = waves.drift_corrected_absorption(u_a, x, dt, tau)
+        assert x == pytest.approx(u_a * tau * (1 - math.exp(-20.0 / tau)), rel=1e-9)
+    T, dt = 1.0, 1e-3
+    omega = 2 * math.pi / T
+    for tau in (0.5, 2.0, 10.0):
+        t = np.arange(int(round(60 * tau / dt))) * dt
+        x, v = 0.0, np.empty(len(t))
+        for n, tt in enumerate(t):
+            v[n], x = waves.drift_corrected_absorption(math.cos(omega * tt), x, dt, tau)
+        late = t > t[-1] - 10 * T
+        gain = abs(waves.complex_amplitude(t[late], v[late], omega)) / abs(
+            waves.complex_amplitude(t[late], np.cos(omega * t[late]), omega))
+        wt = omega * tau
+        assert gain == pytest.approx(wt / math.sqrt(1 + wt * wt), abs=1e-3), tau
+    assert 10 * omega * T / math.sqrt(1 + (10 * omega * T) ** 2) > 1 - 1.3e-4
+
+
+def test_an_absorbing_paddle_under_a_steady_offset_stays_near_its_programme():
+    """A still absorbing paddle with a drift correction of 10 s under a surface held 2 mm
+    above the still level: without the correction (the default for a wave that is not
+    regular, whose water must leave through the paddle) it
+    would walk back by sqrt(g/h) 2 mm = 1.4 cm/s for ever (1.4 m in 100 s); with it, it
+    settles at u_a tau = 14 cm and stops moving."""
+    from mpsfloe.boundaries import DRIFT_PERIODS, Paddle
+    from mpsfloe.config.schema import WavemakerCfg
+    from mpsfloe.state import FLUID, Particles
+    d, h = 0.01, 0.2
+    still = waves.PaddleMotion(np.array([0.0, 1.0]), np.zeros(2), "still")
+    cfg = WavemakerCfg(x_m=0.1, y_min_m=0.0, y_max_m=0.3, depth_m=h, wave="still", absorption=True)
+    assert Paddle(cfg, still, d, n0=6.0, g_m_s2=9.81).drift_s == 0.0
+    regular = WavemakerCfg(x_m=0.1, y_min_m=0.0, y_max_m=0.3, depth_m=h, wave="regular", height_m=0.02,
+                           period_s=1.2, absorption=True)
+    assert Paddle(regular, waves.regular_paddle(0.02, 1.2, h), d, n0=6.0, g_m_s2=9.81).drift_s == \
+        pytest.approx(DRIFT_PERIODS * 1.2)
+    cfg = cfg.model_copy(update={"absorption_drift_s": 10.0})
+    paddle = Paddle(cfg, still, d, n0=6.0, g_m_s2=9.81)
+    X, Y = np.meshgrid(0.1 + (np.arange(10) + 0.5) * d, (np.arange(20) + 0.5) * d)
+    fluid = np.column_stack([X.ravel(), Y.ravel()])
+    wall = paddle.particles(2, 2, 1000.0)
+    s = Particles.from_arrays(np.vstack([fluid, wall.pos_m]), np.r_[np.full(len(fluid), FLUID), wall.kind],
+                              np.full(len(fluid) + wall.count, 1000.0),
+                              mover=np.r_[np.zeros(len(fluid), np.int8), wall.mover])
+    s.number_density[:] = 6.0
+    dt = 0.02
+    paddle.before_step(s, 0.0, dt)
+    s.pos_m[s.kind == FLUID, 1] += 0.002
+    for n in range(1, 5000):
+        s.pos_m[s.kind == FLUID, 0] += paddle.displacement_m - s.pos_m[s.kind == FLUID, 0].min() + 0.1 + 0.5 * d
+        paddle.before_step(s, n * dt, dt)
+    u_a = -math.sqrt(9.81 / h) * 0.002
+    assert paddle.displacement_m == pytest.approx(u_a * 10.0, rel=0.01)
+    assert abs(paddle.velocity_m_s) < 1e-3 * abs(u_a)
 
 
 def test_flume_harmonics_of_a_synthetic_record(tmp_path):

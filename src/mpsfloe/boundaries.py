@@ -7,7 +7,8 @@
   With wavemaker.absorption, the paddle adds the correction velocity of waves.py eq.
   (A1) from the surface it measures at its face (gauges.surface_level 1.5 d in front
   of it), low-passed over absorption_filter_s against the particle noise; the
-  displacement is xi(t) plus the integral of that correction.
+  displacement is xi(t) plus the integral of that correction, which relaxes back to
+  xi(t) over absorption_drift_s (the drift correction, eq. A2).
 * Soluble moving wall (Gotoh et al. 2001): a block of inflow-wall particles behind
   the inflow section x_s advances at the inflow velocity u(y); a particle that crosses
   x_s becomes a fluid particle with that velocity, and a new row is added at the back
@@ -37,7 +38,11 @@ from mpsfloe.state import (DUMMY, FLUID, INFLOW_WALL, MOVER_INFLOW, MOVER_NONE, 
                            PADDLE, Particles)
 from mpsfloe.gauges import surface_level
 from mpsfloe.waves import (PaddleMotion, absorption_gain_1_s, absorption_velocity_m_s, cnoidal_paddle,
-                           elevation_paddle, regular_paddle, solitary_paddle)
+                           drift_corrected_absorption, elevation_paddle, regular_paddle, solitary_paddle)
+
+# The drift correction's default time constant for regular waves, in periods. Transient
+# waves get none: the paddle's net displacement is then the water of the waves it let out.
+DRIFT_PERIODS = 10.0
 
 
 def read_series(path: str, column: str) -> np.ndarray:
@@ -106,6 +111,8 @@ class Paddle(Component):
         self.absorbing = cfg.absorption
         period = cfg.period_s if cfg.wave in ("regular", "cnoidal") else None
         self.gain_1_s = absorption_gain_1_s(cfg.depth_m, period, g_m_s2)
+        self.drift_s = cfg.absorption_drift_s if cfg.absorption_drift_s is not None else \
+            (DRIFT_PERIODS * cfg.period_s if cfg.wave == "regular" else 0.0)
         self.face_elevation = motion.face_elevation(cfg.depth_m, g_m_s2) if cfg.absorption else None
         self.still_surface_m = None      # the surface at the face at the first step
         self.eta_face_m = 0.0            # measured there, low-passed
@@ -135,7 +142,8 @@ class Paddle(Component):
 
     def absorb(self, s: Particles, t_s: float, dt_s: float) -> None:
         """Eq. (A1): the correction velocity from the surface at the face at time t (the
-        measured elevation low-passed over absorption_filter_s), and its integral."""
+        measured elevation low-passed over absorption_filter_s), and its integral, held
+        to the programme by the drift correction (eq. A2, time constant drift_s)."""
         surface = surface_level(s, self.cfg.x_m + self.displacement_m + 1.5 * self.d, self.d, self.n0)
         if self.still_surface_m is None:
             self.still_surface_m = surface
@@ -143,8 +151,9 @@ class Paddle(Component):
             a = dt_s / (self.cfg.absorption_filter_s + dt_s)
             self.eta_face_m += a * (surface - self.still_surface_m - self.eta_face_m)
         eta_0 = self.face_elevation(t_s - self.cfg.start_time_s)
-        self.absorption_m_s = absorption_velocity_m_s(self.eta_face_m, eta_0, self.gain_1_s)
-        self.absorbed_m += self.absorption_m_s * dt_s
+        u_a = absorption_velocity_m_s(self.eta_face_m, eta_0, self.gain_1_s)
+        self.absorption_m_s, self.absorbed_m = drift_corrected_absorption(u_a, self.absorbed_m, dt_s,
+                                                                          self.drift_s)
 
     def before_step(self, s: Particles, t_s: float, dt_s: float) -> None:
         """Place the paddle at its position and velocity of time t + dt (with its

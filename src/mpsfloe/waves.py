@@ -47,7 +47,14 @@ so its total stroke is the integral of c eta / (h + eta) over the wave.
   when the paddle moves with that wave's velocity under its crest,
       u_a = -G eta_R                                                               (A1)
   with G of (L1) at the wave's frequency (exact for a regular wave, sqrt(g / h) for a
-  long wave; a wave of another frequency is partly reflected).
+  long wave; a wave of another frequency is partly reflected). Integrated alone, u_a
+  walks the paddle away from its programme under any steady offset of the measured
+  level; the drift correction keeps the displacement beyond the programme, X, with
+      dX/dt = u_a - X / tau                                                        (A2)
+  a high-pass of time constant tau (wavemaker.absorption_drift_s; 10 periods by default
+  for regular waves) that leaves a wave's correction as it is and holds the mean
+  position. A transient wave (a solitary wave) carries water, which leaves through an
+  absorbing paddle only if the paddle may stay back: it gets no drift correction.
 """
 from __future__ import annotations
 
@@ -216,6 +223,24 @@ def absorption_gain_1_s(depth_m: float, period_s: float | None = None, g_m_s2: f
 def absorption_velocity_m_s(eta_measured_m: float, eta_target_m: float, gain_1_s: float) -> float:
     """Eq. (A1): the paddle's correction velocity that absorbs the wave travelling towards it."""
     return -gain_1_s * (eta_measured_m - eta_target_m)
+
+
+def drift_corrected_absorption(u_a_m_s: float, absorbed_m: float, dt_s: float,
+                               drift_s: float) -> tuple[float, float]:
+    """Eq. (A2): the absorption's velocity and displacement after one step of dt_s with
+    the drift correction of time constant drift_s (0: none). The displacement beyond the
+    programme, X, relaxes back towards zero, dX/dt = u_a - X / drift_s: a first-order
+    high-pass of the correction, so that a steady offset of the measured level (a mean
+    set-up at the face, a biased still level) moves the paddle by u_a drift_s at most
+    instead of without bound, while a wave of period T keeps 1 / sqrt(1 + (T / (2 pi
+    drift_s))^2) of its correction (1 - 1.3e-4 at drift_s = 10 T). Returns (the velocity
+    added to the programme's, X at the end of the step); the relaxation is integrated
+    exactly over the step, so any drift_s > 0 is stable."""
+    if drift_s <= 0.0:
+        return u_a_m_s, absorbed_m + u_a_m_s * dt_s
+    decay = math.exp(-dt_s / drift_s)
+    new_m = absorbed_m * decay + u_a_m_s * drift_s * (1.0 - decay)
+    return (new_m - absorbed_m) / dt_s, new_m
 
 
 def madsen_second_stroke_m(height_m: float, k_1_m: float, depth_m: float) -> float:

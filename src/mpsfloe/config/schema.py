@@ -318,7 +318,9 @@ class WavemakerCfg(Strict):
     within calibration_tolerance of height_m) or "shoaling" (linear shoaling over the
     still-water depths); give paddle_height_m to skip that. absorption: the paddle
     also absorbs the waves that come back to it (waves.py eq. A1), from the surface it
-    measures at its face, low-passed over absorption_filter_s."""
+    measures at its face, low-passed over absorption_filter_s; absorption_drift_s is the
+    time constant of its drift correction (waves.py eq. A2; None: 10 periods for regular
+    waves, none for the others, whose water leaves through the paddle; 0: none)."""
     x_m: Finite
     y_min_m: Finite
     y_max_m: Finite
@@ -338,6 +340,7 @@ class WavemakerCfg(Strict):
     start_time_s: NonNegative = 0.0
     absorption: StrictBool = False
     absorption_filter_s: Annotated[float, Field(strict=True, gt=0, le=1, allow_inf_nan=False)] = 0.01
+    absorption_drift_s: NonNegative | None = None
 
     @model_validator(mode="after")
     def _complete(self):
