@@ -61,7 +61,7 @@ class ExplicitPredictor:
     def acceleration(self, s, role, nlist) -> np.ndarray:
         m = self.m
         if self.sps_length_m is not None:
-            strain = strain_rate_magnitude(s.pos_m, s.vel_m_s, role, s.body, nlist.ptr, nlist.idx,
+            strain = strain_rate_magnitude(s.pos_m, s.vel_m_s, role, s.body, nlist.near.ptr, nlist.near.idx,
                                            m.re_nd_m, m.n0_nd)
             s.turbulent_viscosity_m2_s = self.sps_length_m ** 2 * strain
         return viscous_gravity_acceleration(s.pos_m, s.vel_m_s, role, s.body, nlist.ptr, nlist.idx,
@@ -84,8 +84,8 @@ class Collision:
         return cls(case.mps.collision_distance_d * model.spacing_m, case.mps.restitution)
 
     def apply(self, s, role, nlist, dt_s: float) -> None:
-        vel_after = collide(s.pos_m, s.vel_m_s, s.density_kg_m3, role, s.body, nlist.ptr,
-                            nlist.idx, self.distance_m, self.restitution)
+        vel_after = collide(s.pos_m, s.vel_m_s, s.density_kg_m3, role, s.body, nlist.near.ptr,
+                            nlist.near.idx, self.distance_m, self.restitution)
         s.pos_m += (vel_after - s.vel_m_s) * dt_s
         s.vel_m_s = vel_after
 
@@ -106,8 +106,8 @@ class DynamicStabilisation:
         return cls((1.0 - case.time.courant) * model.spacing_m)
 
     def apply(self, s, role, nlist, dt_s: float) -> None:
-        shift = dynamic_stabilisation(s.pos_m, s.density_kg_m3, role, s.body, nlist.ptr,
-                                      nlist.idx, self.distance_m)
+        shift = dynamic_stabilisation(s.pos_m, s.density_kg_m3, role, s.body, nlist.near.ptr,
+                                      nlist.near.idx, self.distance_m)
         s.pos_m += shift
         s.vel_m_s += shift / dt_s
 
@@ -228,7 +228,7 @@ class MixedSource(DensitySource):
         return cls(model.n0_nd, case.mps.pressure_relaxation, model.re_nd_m)
 
     def rhs(self, s, role, nlist, dt_s: float) -> np.ndarray:
-        div = divergence_vector(s.pos_m, s.vel_m_s, nlist.ptr, nlist.idx, self.re_m, self.n0, role)
+        div = divergence_vector(s.pos_m, s.vel_m_s, nlist.near.ptr, nlist.near.idx, self.re_m, self.n0, role)
         return super().rhs(s, role, nlist, dt_s) - div / dt_s
 
 
@@ -247,7 +247,7 @@ class HigherOrderSource:
         return cls(model.n0_nd, model.re_nd_m)
 
     def rate(self, s, role, nlist) -> np.ndarray:
-        return number_density_rate(s.pos_m, s.vel_m_s, nlist.ptr, nlist.idx, self.re_m, role)
+        return number_density_rate(s.pos_m, s.vel_m_s, nlist.near.ptr, nlist.near.idx, self.re_m, role)
 
     def rhs(self, s, role, nlist, dt_s: float) -> np.ndarray:
         return self.rate(s, role, nlist) / (self.n0 * dt_s)
@@ -322,7 +322,7 @@ class MinPressureGradient:
         particles (None: none), whose p = 0 counts in the neighbourhood minimum p^_i. The
         minimum is found in the gradient's own pass (kernels/operators.gradient_from_minimum)."""
         zero_floor = np.zeros(0, bool) if virtual is None else virtual.deficient
-        return gradient_from_minimum(s.pos_m, s.pressure_Pa, nlist.ptr, nlist.idx, self.re_m, self.n0,
+        return gradient_from_minimum(s.pos_m, s.pressure_Pa, nlist.near.ptr, nlist.near.idx, self.re_m, self.n0,
                                      role, self.corrected, zero_floor)
 
 
@@ -335,7 +335,7 @@ class DifferenceGradient(MinPressureGradient):
     def gradient(self, s, role, nlist, virtual: SpacePotential | None = None) -> np.ndarray:
         """The pressure gradient of every particle with the reference of `reference`."""
         return gradient_scalar(s.pos_m, s.pressure_Pa, self.reference(s, role, nlist, virtual),
-                               nlist.ptr, nlist.idx, self.re_m, self.n0, role, self.corrected)
+                               nlist.near.ptr, nlist.near.idx, self.re_m, self.n0, role, self.corrected)
 
 
 class AntisymmetricGradient(DifferenceGradient):
@@ -388,7 +388,7 @@ class SplitGradient:
     def gradient(self, s, role, nlist, virtual: SpacePotential | None = None) -> np.ndarray:
         """The pressure gradient of every particle (no space potential term, as
         AntisymmetricGradient)."""
-        return gradient_split(s.pos_m, s.pressure_Pa, self.cap_Pa, nlist.ptr, nlist.idx, self.re_m,
+        return gradient_split(s.pos_m, s.pressure_Pa, self.cap_Pa, nlist.near.ptr, nlist.near.idx, self.re_m,
                               self.n0, role, s.kind == FLUID)
 
 

@@ -102,10 +102,11 @@ class Simulation:
         dom, m = case.domain, case.wall_margin_m + 2 * case.particles.spacing_m
         self.nlist = NeighborList((dom.x_min_m - m, dom.y_min_m - m),
                                   (dom.x_max_m - dom.x_min_m + 2 * m, dom.y_max_m - dom.y_min_m + 2 * m),
-                                  self.model.list_radius_m, self.model.neighbor_skin_m)
+                                  self.model.list_radius_m, self.model.neighbor_skin_m,
+                                  near_radius_m=self.model.re_nd_m)
         self.nlist.build(self.particles.pos_m)   # the initial number density, for gauges and output
-        self.particles.number_density = number_density(self.particles.pos_m, self.nlist.ptr,
-                                                       self.nlist.idx, self.model.re_nd_m)
+        self.particles.number_density = number_density(self.particles.pos_m, self.nlist.near.ptr,
+                                                       self.nlist.near.idx, self.model.re_nd_m)
         self.solver = PressureSolver(case.solver.method, case.solver.relative_tolerance,
                                      case.solver.max_iterations, initial_guess=case.solver.initial_guess,
                                      amg_strength=case.solver.amg_strength,

@@ -87,7 +87,7 @@ def advance(s: Particles, scheme: Scheme, model: Model, nlist: NeighborList,
 
     # 3. number density and free surface at r*
     nlist.ensure(s.pos_m)
-    s.number_density = number_density(s.pos_m, nlist.ptr, nlist.idx, model.re_nd_m)
+    s.number_density = number_density(s.pos_m, nlist.near.ptr, nlist.near.idx, model.re_nd_m)
     lap = scheme.laplacian
     surface = scheme.surface.detect(s, role, nlist)
     virtual = scheme.surface.virtual_particles(s, role, nlist, lap)   # None, or the SPPs

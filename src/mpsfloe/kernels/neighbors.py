@@ -42,25 +42,31 @@ def bin_particles(cell, ncells):
 
 
 @njit(parallel=True, cache=True)
-def _count(pos_m, cell, start, order, ncx, ncy, r2):
+def _count(pos_m, cell, start, order, ncx, ncy, r2, r2_near):
+    """Each particle's pairs within sqrt(r2), and within sqrt(r2_near) (the near rows)."""
     n = pos_m.shape[0]
     counts = np.zeros(n, np.int64)
+    near = np.zeros(n, np.int64)
     for i in prange(n):
         cx = cell[i] % ncx
         cy = cell[i] // ncx
         x0 = max(cx - 1, 0)
         x1 = min(cx + 1, ncx - 1)
         c = 0
+        cn = 0
         for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
             # the three cells of a grid row are contiguous in `order`
             for k in range(start[gy * ncx + x0], start[gy * ncx + x1 + 1]):
                 j = order[k]
                 dx = pos_m[j, 0] - pos_m[i, 0]
                 dy = pos_m[j, 1] - pos_m[i, 1]
-                if dx * dx + dy * dy < r2 and j != i:
-                    c += 1
+                q = dx * dx + dy * dy
+                other = np.int64(j != i)
+                c += np.int64(q < r2) & other
+                cn += np.int64(q < r2_near) & other
         counts[i] = c
-    return counts
+        near[i] = cn
+    return counts, near
 
 
 @njit(cache=True)
@@ -76,7 +82,9 @@ def _insertion_sort(a, lo, hi):
 
 
 @njit(parallel=True, cache=True)
-def _fill(pos_m, cell, start, order, ncx, ncy, r2, ptr, idx):
+def _fill(pos_m, cell, start, order, ncx, ncy, r2, ptr, idx, r2_near, near_ptr, near_idx):
+    """Row i of the list (ptr, idx): the pairs within sqrt(r2), sorted by index; and of
+    the near rows (near_ptr, near_idx), those of them within sqrt(r2_near), in order."""
     n = pos_m.shape[0]
     for i in prange(n):
         cx = cell[i] % ncx
@@ -99,6 +107,23 @@ def _fill(pos_m, cell, start, order, ncx, ncy, r2, ptr, idx):
                 c += np.int64(dx * dx + dy * dy < r2) & np.int64(j != i)
         # rows sorted by index: the PPE matrix is assembled straight from them
         _insertion_sort(idx, ptr[i], c)
+        if near_idx.shape[0] == 0:
+            continue
+        cn = near_ptr[i]
+        for k in range(ptr[i], c):   # the sorted row, still in cache
+            j = idx[k]
+            dx = pos_m[j, 0] - xi
+            dy = pos_m[j, 1] - yi
+            if dx * dx + dy * dy < r2_near:
+                near_idx[cn] = j
+                cn += 1
+
+
+class Rows:
+    """One compressed neighbour list: row i is idx[ptr[i]:ptr[i + 1]], sorted by index."""
+
+    def __init__(self, ptr, idx):
+        self.ptr, self.idx = ptr, idx
 
 
 @njit(parallel=True, cache=True)
@@ -114,11 +139,21 @@ def max_displacement(pos_m, pos_ref_m):
 
 
 class NeighborList:
-    """Verlet list over a fixed grid of square cells (cell size = list radius)."""
+    """Verlet list over a fixed grid of square cells (cell size = list radius).
 
-    def __init__(self, origin_m, extent_m, radius_m: float, skin_m: float):
+    near_radius_m: the kernels of the shorter radius (number density, the gradient, the
+    collision; re_nd = 2.1 d against the Laplacian's 3.1 d) read `near`, the pairs closer
+    than near_radius_m + skin, kept in the same build pass: about half the full list's
+    pairs, so those kernels stream half the distances. `near` is the full list when
+    no near_radius_m is given or it is not shorter."""
+
+    def __init__(self, origin_m, extent_m, radius_m: float, skin_m: float,
+                 near_radius_m: float | None = None):
         self.radius_m = float(radius_m)
         self.skin_m = float(skin_m)
+        self.near_list_radius_m = None if near_radius_m is None or near_radius_m + skin_m >= radius_m \
+            else float(near_radius_m + skin_m)
+        self.near = Rows(np.zeros(1, np.int64), np.zeros(0, np.int32))
         self.origin_m = np.asarray(origin_m, dtype=np.float64)
         self.ncx = max(int(np.ceil(extent_m[0] / radius_m)), 1)
         self.ncy = max(int(np.ceil(extent_m[1] / radius_m)), 1)
@@ -134,12 +169,20 @@ class NeighborList:
         cell = self.cells(pos_m)
         start, order = bin_particles(cell, self.ncx * self.ncy)
         r2 = self.radius_m ** 2
-        counts = _count(pos_m, cell, start, order, self.ncx, self.ncy, r2)
-        ptr = np.zeros(pos_m.shape[0] + 1, np.int64)
+        with_near = self.near_list_radius_m is not None
+        r2_near = self.near_list_radius_m ** 2 if with_near else 0.0
+        counts, near_counts = _count(pos_m, cell, start, order, self.ncx, self.ncy, r2, r2_near)
+        n = pos_m.shape[0]
+        ptr = np.zeros(n + 1, np.int64)
         np.cumsum(counts, out=ptr[1:])
         idx = np.empty(ptr[-1], np.int32)
-        _fill(pos_m, cell, start, order, self.ncx, self.ncy, r2, ptr, idx)
+        near_ptr = np.zeros(n + 1, np.int64)
+        if with_near:
+            np.cumsum(near_counts, out=near_ptr[1:])
+        near_idx = np.empty(near_ptr[-1], np.int32)
+        _fill(pos_m, cell, start, order, self.ncx, self.ncy, r2, ptr, idx, r2_near, near_ptr, near_idx)
         self.ptr, self.idx = ptr, idx
+        self.near = Rows(near_ptr, near_idx) if with_near else Rows(ptr, idx)
         self.pos_at_build_m = pos_m.copy()
         self.builds += 1
 

@@ -258,16 +258,61 @@ def gradient_scalar(pos_m, phi, phi_ref, ptr, idx, re_m, n0, role, corrected):
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH)
 def gradient_from_minimum(pos_m, phi, ptr, idx, re_m, n0, role, corrected, zero_floor):
-    """gradient_scalar with phi_ref_i the neighbourhood minimum (neighborhood_minimum),
-    found in the same pass over i's neighbours; where zero_floor[i] (a particle with a
-    space potential particle, or length 0: none) the minimum counts p = 0 too."""
+    """gradient_scalar with phi_ref_i the neighbourhood minimum (neighborhood_minimum);
+    where zero_floor[i] (a particle with a space potential particle, or length 0: none)
+    the minimum counts p = 0 too. One pass over i's neighbours: since
+    sum_j (phi_j - m) f_ij = sum_j phi_j f_ij - m sum_j f_ij (f_ij = r_ij w_ij / r^2),
+    the two sums and the minimum m are gathered together and combined at the end (the
+    difference loses about log10(p / (p_j - p_i)) digits of the 16: nothing that shows)."""
     n = pos_m.shape[0]
     out = np.zeros((n, 2))
+    re2 = re_m * re_m
+    floored = zero_floor.shape[0] > 0
     for i in prange(n):
-        m = _minimum_row(pos_m, phi, ptr, idx, re_m, role, i)
-        if zero_floor.shape[0] > 0 and zero_floor[i]:
+        m = phi[i]
+        ax = 0.0
+        ay = 0.0
+        bx = 0.0
+        by = 0.0
+        mxx = 0.0
+        mxy = 0.0
+        myy = 0.0
+        xi = pos_m[i, 0]
+        yi = pos_m[i, 1]
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if (role[j] & GRADIENT) == 0:
+                continue
+            dx = pos_m[j, 0] - xi
+            dy = pos_m[j, 1] - yi
+            r2 = dx * dx + dy * dy
+            if r2 >= re2:
+                continue
+            if phi[j] < m:
+                m = phi[j]
+            if r2 <= 0.0:
+                continue
+            w = re_m / np.sqrt(r2) - 1.0
+            f = w / r2
+            ax += phi[j] * f * dx
+            ay += phi[j] * f * dy
+            bx += f * dx
+            by += f * dy
+            if corrected:
+                mxx += f * dx * dx
+                mxy += f * dx * dy
+                myy += f * dy * dy
+        if floored and zero_floor[i]:
             m = min(m, 0.0)
-        out[i, 0], out[i, 1] = _gradient_row(pos_m, phi, m, ptr, idx, re_m, n0, role, corrected, i)
+        gx = ax - m * bx
+        gy = ay - m * by
+        det = mxx * myy - mxy * mxy
+        if corrected and det > 0.25 * (0.5 * n0) ** 2:
+            out[i, 0] = (myy * gx - mxy * gy) / det
+            out[i, 1] = (mxx * gy - mxy * gx) / det
+        else:
+            out[i, 0] = 2.0 / n0 * gx
+            out[i, 1] = 2.0 / n0 * gy
     return out
 
 
