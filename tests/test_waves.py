@@ -298,18 +298,10 @@ def test_absorption_gain_and_the_face_elevation_of_each_motion():
     assert still(0.5) == 0.0 and still(5.0) == 0.0
 
 
-def test_an_absorbing_paddle_moves_with_the_wave_that_reaches_it():
-    """A still absorbing paddle (wave = "still") in front of a flat water column: the
-    first step fixes the still surface; raised by 5 mm, the surface at its face moves it
-    back at sqrt(g/h) * 5 mm/s (A1, the long-wave gain) once the low-pass has caught up,
-    and its particles by that velocity times dt."""
-    from mpsfloe.boundaries import Paddle
-    from mpsfloe.config.schema import WavemakerCfg
-    from mpsfloe.state import FLUID, PADDLE, Particles
-    d, h = 0.01, 0.2
-    cfg = WavemakerCfg(x_m=0.1, y_min_m=0.0, y_max_m=0.3, depth_m=h, wave="still", absorption=True,
-                       absorption_filter_s=0.001, absorption_drift_s=0.0)
-    paddle = Paddle(cfg, waves.PaddleMotion(np.array([0.0, 1.0]), np.zeros(2), "still"), d, n0=6.0, g_m_s2=9.81)
+def _water_before_the_paddle(paddle, d):
+    """A 10 x 20 block of fluid at full number density in front of the paddle's face
+    (x = 0.1 m), beside the paddle's 2 wall and 2 dummy rows."""
+    from mpsfloe.state import FLUID, Particles
     X, Y = np.meshgrid(0.1 + (np.arange(10) + 0.5) * d, (np.arange(20) + 0.5) * d)
     fluid = np.column_stack([X.ravel(), Y.ravel()])
     wall = paddle.particles(2, 2, 1000.0)
@@ -317,6 +309,22 @@ def test_an_absorbing_paddle_moves_with_the_wave_that_reaches_it():
                               np.full(len(fluid) + wall.count, 1000.0),
                               mover=np.r_[np.zeros(len(fluid), np.int8), wall.mover])
     s.number_density[:] = 6.0
+    return s
+
+
+def test_an_absorbing_paddle_moves_with_the_wave_that_reaches_it():
+    """A still absorbing paddle (wave = "still") in front of a flat water column: the
+    first step fixes the still surface; raised by 5 mm, the surface at its face moves it
+    back at sqrt(g/h) * 5 mm/s (A1, the long-wave gain) once the low-pass has caught up,
+    and its particles by that velocity times dt."""
+    from mpsfloe.boundaries import Paddle
+    from mpsfloe.config.schema import WavemakerCfg
+    from mpsfloe.state import FLUID, PADDLE
+    d, h = 0.01, 0.2
+    cfg = WavemakerCfg(x_m=0.1, y_min_m=0.0, y_max_m=0.3, depth_m=h, wave="still", absorption=True,
+                       absorption_filter_s=0.001, absorption_drift_s=0.0)
+    paddle = Paddle(cfg, waves.PaddleMotion(np.array([0.0, 1.0]), np.zeros(2), "still"), d, n0=6.0, g_m_s2=9.81)
+    s = _water_before_the_paddle(paddle, d)
     dt = 1e-3
     paddle.before_step(s, 0.0, dt)
     assert paddle.absorption_m_s == 0.0 and paddle.displacement_m == 0.0
@@ -336,8 +344,8 @@ def test_the_drift_correction_holds_the_mean_position_and_passes_the_wave():
     integral of u_a; with time constant tau a steady u_a moves the paddle by
     u_a tau (1 - exp(-t / tau)) (exact, whatever the step), and a correction at period
     T comes through with the gain omega tau / sqrt(1 + (omega tau)^2) of a first-order
-    high-pass (to 1e-3 of the wave's): at tau = 10 T the wave's correction is kept to
-    1.3e-4 while a steady offset can move the paddle by u_a tau at most."""
+    high-pass (to 1e-3 of the wave's; at tau = 10 T, the default, that gain is
+    1 - 1.3e-4) while a steady offset can move the paddle by u_a tau at most."""
     assert waves.drift_corrected_absorption(0.02, 0.1, 1e-3, 0.0) == pytest.approx((0.02, 0.1 + 2e-5))
     tau, u_a = 5.0, -0.01
     for dt in (1e-3, 0.05):
@@ -357,7 +365,6 @@ def test_the_drift_correction_holds_the_mean_position_and_passes_the_wave():
             waves.complex_amplitude(t[late], np.cos(omega * t[late]), omega))
         wt = omega * tau
         assert gain == pytest.approx(wt / math.sqrt(1 + wt * wt), abs=1e-3), tau
-    assert 10 * omega * T / math.sqrt(1 + (10 * omega * T) ** 2) > 1 - 1.3e-4
 
 
 def test_an_absorbing_paddle_under_a_steady_offset_stays_near_its_programme():
@@ -368,7 +375,7 @@ def test_an_absorbing_paddle_under_a_steady_offset_stays_near_its_programme():
     settles at u_a tau = 14 cm and stops moving."""
     from mpsfloe.boundaries import DRIFT_PERIODS, Paddle
     from mpsfloe.config.schema import WavemakerCfg
-    from mpsfloe.state import FLUID, Particles
+    from mpsfloe.state import FLUID
     d, h = 0.01, 0.2
     still = waves.PaddleMotion(np.array([0.0, 1.0]), np.zeros(2), "still")
     cfg = WavemakerCfg(x_m=0.1, y_min_m=0.0, y_max_m=0.3, depth_m=h, wave="still", absorption=True)
@@ -379,13 +386,7 @@ def test_an_absorbing_paddle_under_a_steady_offset_stays_near_its_programme():
         pytest.approx(DRIFT_PERIODS * 1.2)
     cfg = cfg.model_copy(update={"absorption_drift_s": 10.0})
     paddle = Paddle(cfg, still, d, n0=6.0, g_m_s2=9.81)
-    X, Y = np.meshgrid(0.1 + (np.arange(10) + 0.5) * d, (np.arange(20) + 0.5) * d)
-    fluid = np.column_stack([X.ravel(), Y.ravel()])
-    wall = paddle.particles(2, 2, 1000.0)
-    s = Particles.from_arrays(np.vstack([fluid, wall.pos_m]), np.r_[np.full(len(fluid), FLUID), wall.kind],
-                              np.full(len(fluid) + wall.count, 1000.0),
-                              mover=np.r_[np.zeros(len(fluid), np.int8), wall.mover])
-    s.number_density[:] = 6.0
+    s = _water_before_the_paddle(paddle, d)
     dt = 0.02
     paddle.before_step(s, 0.0, dt)
     s.pos_m[s.kind == FLUID, 1] += 0.002
@@ -393,7 +394,8 @@ def test_an_absorbing_paddle_under_a_steady_offset_stays_near_its_programme():
         s.pos_m[s.kind == FLUID, 0] += paddle.displacement_m - s.pos_m[s.kind == FLUID, 0].min() + 0.1 + 0.5 * d
         paddle.before_step(s, n * dt, dt)
     u_a = -math.sqrt(9.81 / h) * 0.002
-    assert paddle.displacement_m == pytest.approx(u_a * 10.0, rel=0.01)
+    # the steady offset from the second step on: u_a tau (1 - exp(-t / tau)), eq. (A2)
+    assert paddle.displacement_m == pytest.approx(u_a * 10.0 * (1 - math.exp(-4998 * dt / 10.0)), rel=1e-3)
     assert abs(paddle.velocity_m_s) < 1e-3 * abs(u_a)
 
 
