@@ -359,3 +359,29 @@ def test_gradient_from_minimum_is_the_gradient_of_the_neighbourhood_minimum():
                           role, False)
     got = gradient_from_minimum(pos, p, nl.ptr, nl.idx, 2.1 * d, n0, role, False, floor)
     np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+
+
+def test_the_step_updates_are_the_masked_numpy_updates_bit_for_bit():
+    """kernels/motion.py: the predictor, the correction and the largest speed give what the
+    masked numpy lines give (eqs. 1 and 2), bit for bit, and leave the particles that do
+    not move where they are."""
+    from mpsfloe.kernels.motion import correct, max_speed_m_s, predict
+    from mpsfloe.state import MOVES
+    rng = np.random.default_rng(3)
+    n, dt = 1000, 7.3e-4
+    vel, pos, acc, grad = (rng.normal(size=(n, 2)) for _ in range(4))
+    rho = rng.uniform(900.0, 1000.0, n)
+    role = np.where(rng.random(n) < 0.7, MOVES, 0).astype(np.uint8)
+    moving = role != 0
+    v, p = vel.copy(), pos.copy()
+    predict(v, p, acc, role, MOVES, dt)
+    v_np, p_np = vel + acc * dt, pos.copy()
+    p_np[moving] += v_np[moving] * dt
+    assert np.array_equal(v, v_np) and np.array_equal(p, p_np)
+    correct(v, p, grad, rho, role, MOVES, dt)
+    a = -grad[moving] / rho[moving, None]
+    v_np[moving] += a * dt
+    p_np[moving] += a * dt * dt
+    assert np.array_equal(v, v_np) and np.array_equal(p, p_np)
+    assert np.array_equal(p[~moving], pos[~moving])
+    assert max_speed_m_s(v, role, MOVES) == np.sqrt((v[moving] ** 2).sum(axis=1).max())

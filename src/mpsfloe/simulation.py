@@ -31,6 +31,7 @@ from mpsfloe.config import Case
 from mpsfloe.errors import RunError, RunInterrupted
 from mpsfloe.gauges import Gauges
 from mpsfloe.geometry import Geometry, build_geometry
+from mpsfloe.kernels.motion import max_speed_m_s
 from mpsfloe.kernels.neighbors import NeighborList
 from mpsfloe.kernels.operators import number_density
 from mpsfloe.model import Model
@@ -40,8 +41,8 @@ from mpsfloe.output.vtk import write_vtu
 from mpsfloe.pressure import PressureSolveError, PressureSolver
 from mpsfloe.progress import Progress, eta_s
 from mpsfloe.scheme import Scheme
-from mpsfloe.state import KIND_NAMES, Particles
-from mpsfloe.step import PhaseTimer, advance, moving_mask
+from mpsfloe.state import KIND_NAMES, MOVES, Particles, roles
+from mpsfloe.step import PhaseTimer, advance
 from mpsfloe.threads import ThreadShare
 from mpsfloe.watchdog import Watchdog, expected_speed_m_s
 from mpsfloe.wave_target import target_gauge
@@ -146,8 +147,7 @@ class Simulation:
         if t.fixed_dt_s is not None:
             dt = t.fixed_dt_s
         else:
-            moving = moving_mask(self.particles.kind)
-            vmax = float(np.sqrt((self.particles.vel_m_s[moving] ** 2).sum(axis=1).max(initial=0.0)))
+            vmax = max_speed_m_s(self.particles.vel_m_s, roles(self.particles.kind), MOVES)
             dt = t.max_dt_s if vmax == 0 else min(t.max_dt_s, t.courant * self.model.spacing_m / vmax)
         target = min([self.end_time_s] + [o.next_due_s for o in self.observers])
         remaining = target - self.time_s

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mpsfloe.kernels.motion import correct, predict
 from mpsfloe.kernels.neighbors import NeighborList
 from mpsfloe.kernels.operators import number_density
 from mpsfloe.model import Model
@@ -53,11 +54,6 @@ class StepInfo:
     surface_count: int
 
 
-def moving_mask(kind: np.ndarray) -> np.ndarray:
-    """Particles moved by the fluid equations (role MOVES): fluid and body particles."""
-    return (roles(kind) & MOVES) != 0
-
-
 def advance(s: Particles, scheme: Scheme, model: Model, nlist: NeighborList,
             solver: PressureSolver, dt_s: float, timer: PhaseTimer, bodies=None,
             wall_acc_m_s2: np.ndarray | None = None) -> StepInfo:
@@ -66,7 +62,6 @@ def advance(s: Particles, scheme: Scheme, model: Model, nlist: NeighborList,
     extrapolation of its dummies; None for none."""
     timer.start()
     role = roles(s.kind)
-    moving = (role & MOVES) != 0
     has_bodies = bodies is not None and bodies.count > 0
     if has_bodies:
         bodies.begin_step(s)
@@ -74,8 +69,7 @@ def advance(s: Particles, scheme: Scheme, model: Model, nlist: NeighborList,
     # 1. explicit predictor: viscosity and gravity at r^n
     nlist.ensure(s.pos_m)
     timer.lap("search")
-    s.vel_m_s += scheme.predictor.acceleration(s, role, nlist) * dt_s
-    s.pos_m[moving] += s.vel_m_s[moving] * dt_s
+    predict(s.vel_m_s, s.pos_m, scheme.predictor.acceleration(s, role, nlist), role, MOVES, dt_s)
     timer.lap("kernels")
 
     # 2. regulariser at r*, then the bodies back onto rigid motion
@@ -112,9 +106,8 @@ def advance(s: Particles, scheme: Scheme, model: Model, nlist: NeighborList,
     timer.lap("solve")
 
     # 5. pressure-gradient correction of velocity and position
-    acc = -scheme.gradient.gradient(s, role, nlist, virtual)[moving] / s.density_kg_m3[moving, None]
-    s.vel_m_s[moving] += acc * dt_s
-    s.pos_m[moving] += acc * dt_s * dt_s
+    correct(s.vel_m_s, s.pos_m, scheme.gradient.gradient(s, role, nlist, virtual), s.density_kg_m3,
+            role, MOVES, dt_s)
     timer.lap("kernels")
 
     # 6. floating bodies back onto rigid motion (eqs. 6-10), then contact

@@ -13,11 +13,41 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit, prange
 
 from mpsfloe.errors import RunError
-from mpsfloe.state import MOVES, Particles, has
+from mpsfloe.state import MOVES, Particles, has, roles
 
 CROSSED_DEPTH_D = 1.5
+
+
+@njit(parallel=True, cache=True)
+def suspects(pos_m, vel_m_s, pressure_Pa, role, moves, solid_depth_d, x0_m, y0_m, d_m,
+             x_min_m, x_max_m, y_min_m, y_max_m, max_speed_m_s):
+    """How many particles fail one of Watchdog.check's tests, in one pass: a non-finite
+    position, velocity or pressure, or, for a moving particle, a depth into the static
+    solids above CROSSED_DEPTH_D (at the nearest lattice point, as Geometry.depth_at), a
+    position outside the domain or a speed near or above max_speed_m_s (the square
+    against a hair less than its square: hypot is ten times slower, and a suspect is
+    only looked at again). Zero on almost every step, so the checks' messages are built
+    only when there is something to report."""
+    ny, nx = solid_depth_d.shape
+    fast2 = max_speed_m_s * max_speed_m_s * (1.0 - 1e-9)
+    count = 0
+    for i in prange(pos_m.shape[0]):
+        x, y = pos_m[i, 0], pos_m[i, 1]
+        u, v = vel_m_s[i, 0], vel_m_s[i, 1]
+        if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(u) and np.isfinite(v)
+                and np.isfinite(pressure_Pa[i])):
+            count += 1
+        elif role[i] & moves:
+            ix = int(np.rint((x - x0_m) / d_m))
+            iy = int(np.rint((y - y0_m) / d_m))
+            deep = 0 <= ix < nx and 0 <= iy < ny and solid_depth_d[iy, ix] > CROSSED_DEPTH_D
+            out = x < x_min_m or x > x_max_m or y < y_min_m or y > y_max_m
+            if deep or out or u * u + v * v > fast2:
+                count += 1
+    return count
 
 
 def expected_speed_m_s(case, paddle, inflow, initial_speed_m_s: float) -> float:
@@ -46,6 +76,11 @@ class Watchdog:
     def check(self, s: Particles, step: int, time_s: float) -> int:
         """Raise RunError on a failed check; returns how many particles left the domain
         and were removed (domain.on_exit = "remove")."""
+        lat, dom = self.geometry.lattice, self.case.domain
+        if suspects(s.pos_m, s.vel_m_s, s.pressure_Pa, roles(s.kind), MOVES, self.geometry.solid_depth_d,
+                    lat.x_m[0], lat.y_m[0], lat.x_m[1] - lat.x_m[0], dom.x_min_m, dom.x_max_m,
+                    dom.y_min_m, dom.y_max_m, self.max_speed_m_s) == 0:
+            return 0
         where = f"step {step}, t = {time_s:.4f} s"
         bad = ~(np.isfinite(s.pos_m).all(axis=1) & np.isfinite(s.vel_m_s).all(axis=1)
                 & np.isfinite(s.pressure_Pa))
@@ -62,7 +97,6 @@ class Watchdog:
         if deep.any():
             raise RunError(f"{where}: {int(deep.sum())} fluid particles crossed a wall (ids "
                            f"{s.id[deep][:5].tolist()}); try a smaller time.courant or more wall rows")
-        dom = self.case.domain
         p = s.pos_m
         out = moving & ((p[:, 0] < dom.x_min_m) | (p[:, 0] > dom.x_max_m)
                         | (p[:, 1] < dom.y_min_m) | (p[:, 1] > dom.y_max_m))
