@@ -42,31 +42,21 @@ def bin_particles(cell, ncells):
 
 
 @njit(parallel=True, cache=True)
-def _count(pos_m, cell, start, order, ncx, ncy, r2, r2_near):
-    """Each particle's pairs within sqrt(r2), and within sqrt(r2_near) (the near rows)."""
-    n = pos_m.shape[0]
-    counts = np.zeros(n, np.int64)
-    near = np.zeros(n, np.int64)
+def _candidates(cell, start, ncx, ncy):
+    """Each particle's candidates (the particles of its cell and the eight around it),
+    as prefix sums: particle i's slots in `_fill` are [slots[i], slots[i + 1])."""
+    n = cell.shape[0]
+    slots = np.zeros(n + 1, np.int64)
     for i in prange(n):
         cx = cell[i] % ncx
         cy = cell[i] // ncx
         x0 = max(cx - 1, 0)
         x1 = min(cx + 1, ncx - 1)
         c = 0
-        cn = 0
         for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
-            # the three cells of a grid row are contiguous in `order`
-            for k in range(start[gy * ncx + x0], start[gy * ncx + x1 + 1]):
-                j = order[k]
-                dx = pos_m[j, 0] - pos_m[i, 0]
-                dy = pos_m[j, 1] - pos_m[i, 1]
-                q = dx * dx + dy * dy
-                other = np.int64(j != i)
-                c += np.int64(q < r2) & other
-                cn += np.int64(q < r2_near) & other
-        counts[i] = c
-        near[i] = cn
-    return counts, near
+            c += start[gy * ncx + x1 + 1] - start[gy * ncx + x0]
+        slots[i + 1] = c
+    return np.cumsum(slots)
 
 
 @njit(cache=True)
@@ -82,17 +72,19 @@ def _insertion_sort(a, lo, hi):
 
 
 @njit(parallel=True, cache=True)
-def _fill(pos_m, cell, start, order, ncx, ncy, r2, ptr, idx, r2_near, near_ptr, near_idx):
-    """Row i of the list (ptr, idx): the pairs within sqrt(r2), sorted by index; and of
-    the near rows (near_ptr, near_idx), those of them within sqrt(r2_near), in order."""
+def _fill(pos_m, cell, start, order, ncx, ncy, r2, slots, idx, counts, r2_near, near_idx, near_counts):
+    """Particle i's pairs within sqrt(r2), sorted by index, into its slots
+    idx[slots[i]:] (their number into counts[i]); and those of them within
+    sqrt(r2_near) into near_idx[slots[i]:] (near_counts[i]). One scan of the
+    candidates: a row has at most as many pairs as candidates, so no counting pass
+    is needed (`_compact` then packs the rows)."""
     n = pos_m.shape[0]
     for i in prange(n):
         cx = cell[i] % ncx
         cy = cell[i] // ncx
         x0 = max(cx - 1, 0)
         x1 = min(cx + 1, ncx - 1)
-        c = ptr[i]
-        end = ptr[i + 1]
+        c = slots[i]
         xi = pos_m[i, 0]
         yi = pos_m[i, 1]
         for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
@@ -102,21 +94,40 @@ def _fill(pos_m, cell, start, order, ncx, ncy, r2, ptr, idx, r2_near, near_ptr, 
                 dy = pos_m[j, 1] - yi
                 # branch-free: write every candidate, keep it by advancing c (about
                 # half the candidates are kept, so a branch would mispredict often)
-                if c < end:
-                    idx[c] = j
+                idx[c] = j
                 c += np.int64(dx * dx + dy * dy < r2) & np.int64(j != i)
         # rows sorted by index: the PPE matrix is assembled straight from them
-        _insertion_sort(idx, ptr[i], c)
+        _insertion_sort(idx, slots[i], c)
+        counts[i] = c - slots[i]
         if near_idx.shape[0] == 0:
             continue
-        cn = near_ptr[i]
-        for k in range(ptr[i], c):   # the sorted row, still in cache
+        cn = slots[i]
+        for k in range(slots[i], c):   # the sorted row, still in cache
             j = idx[k]
             dx = pos_m[j, 0] - xi
             dy = pos_m[j, 1] - yi
             if dx * dx + dy * dy < r2_near:
                 near_idx[cn] = j
                 cn += 1
+        near_counts[i] = cn - slots[i]
+
+
+@njit(parallel=True, cache=True)
+def _compact(slots, slot_idx, ptr, idx):
+    """The rows moved from their slots (row i at slot_idx[slots[i]:]) into CSR order."""
+    for i in prange(ptr.shape[0] - 1):
+        src = slots[i]
+        for k in range(ptr[i + 1] - ptr[i]):
+            idx[ptr[i] + k] = slot_idx[src + k]
+
+
+def _packed(slots, slot_idx, counts):
+    """The compressed rows (ptr, idx) of rows of `counts` entries held in slots."""
+    ptr = np.zeros(counts.shape[0] + 1, np.int64)
+    np.cumsum(counts, out=ptr[1:])
+    idx = np.empty(ptr[-1], np.int32)
+    _compact(slots, slot_idx, ptr, idx)
+    return ptr, idx
 
 
 class Rows:
@@ -168,21 +179,17 @@ class NeighborList:
     def build(self, pos_m) -> None:
         cell = self.cells(pos_m)
         start, order = bin_particles(cell, self.ncx * self.ncy)
-        r2 = self.radius_m ** 2
         with_near = self.near_list_radius_m is not None
         r2_near = self.near_list_radius_m ** 2 if with_near else 0.0
-        counts, near_counts = _count(pos_m, cell, start, order, self.ncx, self.ncy, r2, r2_near)
         n = pos_m.shape[0]
-        ptr = np.zeros(n + 1, np.int64)
-        np.cumsum(counts, out=ptr[1:])
-        idx = np.empty(ptr[-1], np.int32)
-        near_ptr = np.zeros(n + 1, np.int64)
-        if with_near:
-            np.cumsum(near_counts, out=near_ptr[1:])
-        near_idx = np.empty(near_ptr[-1], np.int32)
-        _fill(pos_m, cell, start, order, self.ncx, self.ncy, r2, ptr, idx, r2_near, near_ptr, near_idx)
-        self.ptr, self.idx = ptr, idx
-        self.near = Rows(near_ptr, near_idx) if with_near else Rows(ptr, idx)
+        slots = _candidates(cell, start, self.ncx, self.ncy)
+        slot_idx = np.empty(slots[-1], np.int32)
+        near_slot_idx = np.empty(slots[-1] if with_near else 0, np.int32)
+        counts, near_counts = np.empty(n, np.int64), np.zeros(n, np.int64)
+        _fill(pos_m, cell, start, order, self.ncx, self.ncy, self.radius_m ** 2, slots, slot_idx, counts,
+              r2_near, near_slot_idx, near_counts)
+        self.ptr, self.idx = _packed(slots, slot_idx, counts)
+        self.near = Rows(*_packed(slots, near_slot_idx, near_counts)) if with_near else Rows(self.ptr, self.idx)
         self.pos_at_build_m = pos_m.copy()
         self.builds += 1
 
