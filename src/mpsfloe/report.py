@@ -101,8 +101,12 @@ def snapshots(run_dir: Path) -> list[tuple[float, Path]]:
             re.findall(r'timestep="([^"]+)"[^>]*file="([^"]+)"', pvd.read_text())]
 
 
-def draw_frame(ax, vtu: Path, time_s: float, series: dict, view, title: str) -> None:
-    """Particles of one snapshot coloured by kind, floes by number, with labels."""
+def draw_frame(ax, vtu: Path, time_s: float, series: dict, view, title: str,
+               marker_pt2: float | None = None) -> float:
+    """Particles of one snapshot coloured by kind, floes by number, with labels, on axes
+    whose limits are the view. The markers are squares one particle spacing wide: their
+    size in points^2 is measured from the axes once (a draw of the figure) unless
+    marker_pt2 gives it. Returns the marker size, for the next frames of the same axes."""
     import meshio
     from matplotlib import patheffects
     m = meshio.read(vtu)
@@ -116,14 +120,14 @@ def draw_frame(ax, vtu: Path, time_s: float, series: dict, view, title: str) -> 
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
-    # a marker one particle spacing wide, in points
-    fig = ax.figure
-    fig.canvas.draw()
-    width_pt = ax.get_window_extent().width * 72.0 / fig.dpi
-    walls = has(kind, OBSTACLE) & (body < 0)
-    spacing = float(np.median(np.abs(np.diff(np.unique(np.round(pts[walls, 0], 9)))))) if walls.sum() > 1 else 0.01
-    size = (0.9 * spacing * width_pt / (x1 - x0)) ** 2
-    ax.scatter(pts[inside, 0], pts[inside, 1], s=size, c=list(c[inside]), marker="s", linewidths=0)
+    if marker_pt2 is None:
+        fig = ax.figure
+        fig.canvas.draw()
+        width_pt = ax.get_window_extent().width * 72.0 / fig.dpi
+        walls = has(kind, OBSTACLE) & (body < 0)
+        spacing = float(np.median(np.abs(np.diff(np.unique(np.round(pts[walls, 0], 9)))))) if walls.sum() > 1 else 0.01
+        marker_pt2 = (0.9 * spacing * width_pt / (x1 - x0)) ** 2
+    ax.scatter(pts[inside, 0], pts[inside, 1], s=marker_pt2, c=list(c[inside]), marker="s", linewidths=0)
     for k, s in series.items():
         i = int(np.argmin(np.abs(s["time_s"] - time_s)))
         if x0 <= s["x_m"][i] <= x1:
@@ -133,6 +137,7 @@ def draw_frame(ax, vtu: Path, time_s: float, series: dict, view, title: str) -> 
                     path_effects=[patheffects.withStroke(linewidth=2.5, foreground="white")])
     ax.set_title(f"{title}   t = {time_s:.2f} s", fontsize=9)
     ax.tick_params(labelsize=7)
+    return marker_pt2
 
 
 def frame_view(case: dict) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -179,11 +184,32 @@ def write_animation(run_dir: Path, case: dict, series: dict, max_frames: int) ->
     height = view[1][1] - view[1][0]
     fig, ax = plt.subplots(figsize=(10, max(1.8, 10 * height / width + 0.8)), dpi=100)
     images = []
+    marker_pt2 = background = None
     for t, f in snaps:
-        ax.clear()
-        draw_frame(ax, f, t, series, view, case["case"]["name"])
-        fig.tight_layout()
-        fig.canvas.draw()
+        # the axes, their ticks and the layout are drawn once, from the first frame, and
+        # kept as the background (drawing the ticks took two thirds of a frame): each
+        # frame draws only its particles, the floes' numbers and the title over it
+        for artist in [*ax.collections, *ax.texts]:
+            artist.remove()
+        marker_pt2 = draw_frame(ax, f, t, series, view, case["case"]["name"], marker_pt2)
+        if background is None:
+            # lay the figure out, then measure the markers again on the laid-out axes
+            fig.tight_layout()
+            for artist in [*ax.collections, *ax.texts]:
+                artist.remove()
+            marker_pt2 = draw_frame(ax, f, t, series, view, case["case"]["name"])
+            shown = [*ax.collections, *ax.texts]
+            for artist in shown:
+                artist.set_visible(False)
+            ax.title.set_visible(False)
+            fig.canvas.draw()
+            background = fig.canvas.copy_from_bbox(fig.bbox)
+            for artist in shown:
+                artist.set_visible(True)
+            ax.title.set_visible(True)
+        fig.canvas.restore_region(background)
+        for artist in [*ax.collections, *ax.texts, ax.title]:
+            ax.draw_artist(artist)
         img = np.asarray(fig.canvas.buffer_rgba())[:, :, :3]
         images.append(img[: img.shape[0] // 2 * 2, : img.shape[1] // 2 * 2])
     plt.close(fig)
