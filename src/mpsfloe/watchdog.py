@@ -24,13 +24,13 @@ CROSSED_DEPTH_D = 1.5
 @njit(parallel=True, cache=True)
 def suspects(pos_m, vel_m_s, pressure_Pa, role, moves, solid_depth_d, x0_m, y0_m, d_m,
              x_min_m, x_max_m, y_min_m, y_max_m, max_speed_m_s):
-    """How many particles fail one of Watchdog.check's tests, in one pass: a non-finite
-    position, velocity or pressure, or, for a moving particle, a depth into the static
-    solids above CROSSED_DEPTH_D (at the nearest lattice point, as Geometry.depth_at), a
-    position outside the domain or a speed near or above max_speed_m_s (the square
-    against a hair less than its square: hypot is ten times slower, and a suspect is
-    only looked at again). Zero on almost every step, so the checks' messages are built
-    only when there is something to report."""
+    """How many particles may fail one of Watchdog.check's tests, in one pass: a
+    non-finite position, velocity or pressure, or, for a moving particle, a position
+    outside the domain, a speed above max_speed_m_s (compared as squares with a margin of
+    1e-9, so that none is missed: hypot is ten times slower, and check tests a suspect
+    again exactly) or a depth into the static solids above CROSSED_DEPTH_D (at the
+    nearest lattice point, as Geometry.depth_at). Zero on almost every step, so the
+    checks' messages are built only when there is something to report."""
     ny, nx = solid_depth_d.shape
     fast2 = max_speed_m_s * max_speed_m_s * (1.0 - 1e-9)
     count = 0
@@ -41,12 +41,13 @@ def suspects(pos_m, vel_m_s, pressure_Pa, role, moves, solid_depth_d, x0_m, y0_m
                 and np.isfinite(pressure_Pa[i])):
             count += 1
         elif role[i] & moves:
-            ix = int(np.rint((x - x0_m) / d_m))
-            iy = int(np.rint((y - y0_m) / d_m))
-            deep = 0 <= ix < nx and 0 <= iy < ny and solid_depth_d[iy, ix] > CROSSED_DEPTH_D
-            out = x < x_min_m or x > x_max_m or y < y_min_m or y > y_max_m
-            if deep or out or u * u + v * v > fast2:
+            if x < x_min_m or x > x_max_m or y < y_min_m or y > y_max_m or u * u + v * v > fast2:
                 count += 1
+            else:   # inside the domain, so the lattice index is bounded
+                ix = int(np.rint((x - x0_m) / d_m))
+                iy = int(np.rint((y - y0_m) / d_m))
+                if 0 <= ix < nx and 0 <= iy < ny and solid_depth_d[iy, ix] > CROSSED_DEPTH_D:
+                    count += 1
     return count
 
 
