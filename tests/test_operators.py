@@ -384,4 +384,5 @@ def test_the_step_updates_are_the_masked_numpy_updates_bit_for_bit():
     p_np[moving] += a * dt * dt
     assert np.array_equal(v, v_np) and np.array_equal(p, p_np)
     assert np.array_equal(p[~moving], pos[~moving])
+    v[np.flatnonzero(~moving)[0]] = (50.0, 0.0)   # a wall's speed does not count
     assert max_speed_m_s(v, role, MOVES) == np.sqrt((v[moving] ** 2).sum(axis=1).max())

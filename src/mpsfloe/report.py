@@ -170,6 +170,13 @@ def write_frames(run_dir: Path, case: dict, series: dict, times: list[float]) ->
     return sorted(set(out))
 
 
+def _clear_frame(ax) -> None:
+    """Take a frame's particles, floe numbers and title off the axes."""
+    for artist in [*ax.collections, *ax.texts]:
+        artist.remove()
+    ax.set_title("")
+
+
 def write_animation(run_dir: Path, case: dict, series: dict, max_frames: int) -> Path | None:
     """animation.mp4 of the snapshots (animation.gif without ffmpeg); None without snapshots."""
     import imageio.v2 as imageio
@@ -186,27 +193,19 @@ def write_animation(run_dir: Path, case: dict, series: dict, max_frames: int) ->
     images = []
     marker_pt2 = background = None
     for t, f in snaps:
-        # the axes, their ticks and the layout are drawn once, from the first frame, and
-        # kept as the background (drawing the ticks took two thirds of a frame): each
-        # frame draws only its particles, the floes' numbers and the title over it
-        for artist in [*ax.collections, *ax.texts]:
-            artist.remove()
-        marker_pt2 = draw_frame(ax, f, t, series, view, case["case"]["name"], marker_pt2)
         if background is None:
-            # lay the figure out, then measure the markers again on the laid-out axes
+            # the axes, their ticks and the layout are drawn once, from the first frame, and
+            # kept as the background (drawing the ticks took two thirds of a frame): each
+            # frame draws only its particles, the floes' numbers and the title over it
+            draw_frame(ax, f, t, series, view, case["case"]["name"])
             fig.tight_layout()
-            for artist in [*ax.collections, *ax.texts]:
-                artist.remove()
-            marker_pt2 = draw_frame(ax, f, t, series, view, case["case"]["name"])
-            shown = [*ax.collections, *ax.texts]
-            for artist in shown:
-                artist.set_visible(False)
-            ax.title.set_visible(False)
+            _clear_frame(ax)
             fig.canvas.draw()
             background = fig.canvas.copy_from_bbox(fig.bbox)
-            for artist in shown:
-                artist.set_visible(True)
-            ax.title.set_visible(True)
+        else:
+            _clear_frame(ax)
+        # the marker size is measured on the laid-out axes, at the first frame
+        marker_pt2 = draw_frame(ax, f, t, series, view, case["case"]["name"], marker_pt2)
         fig.canvas.restore_region(background)
         for artist in [*ax.collections, *ax.texts, ax.title]:
             ax.draw_artist(artist)
