@@ -746,3 +746,83 @@ def test_kinematic_breaking_of_a_crest_on_a_lattice():
     assert row["ratio"] < 1.0
     vel[:, 0] *= 1.1 * (row["c_m_s"] / row["u_m_s"])
     assert crest_kinematics(pos, vel, 0.2, 2.8, h, bed, d, g)["ratio"] == pytest.approx(1.1)
+
+
+def test_flume_second_harmonic_of_a_synthetic_record(tmp_path):
+    """validation.flume_second_harmonic on gauge records made by hand: a first harmonic
+    decaying along the flume at 0.4 /m, a bound second harmonic of 0.8 times the Stokes
+    wave's B2 / a^2 locked to it, and a free second harmonic of 0.05 H travelling at its
+    own k2 (omega2^2 = g k2 tanh k2 h): the bound ratio and the free height come back to
+    1e-3, with no residual, from the gauges the free harmonic has reached (c_g(2 omega)
+    (start - ramp) from the paddle's face); a window past the record's end is refused."""
+    import csv
+    import json
+    from mpsfloe.validation import SECOND_HARMONIC_GAUGES_M, flume_second_harmonic
+    H, T, h = 0.045, 1.0, 0.2
+    k, k2 = waves.linear_wavenumber(T, h), waves.linear_wavenumber(T / 2, h)
+    omega = 2 * math.pi / T
+    stokes = waves.stokes_bound_second_m(H, k, h) / (H / 2) ** 2
+    (tmp_path / "case.json").write_text(json.dumps({
+        "wavemaker": {"depth_m": h, "height_m": H, "period_s": T, "order": 2, "x_m": 0.3, "ramp_periods": 1.0},
+        "particles": {"spacing_m": 0.01}, "mps": {"scheme": "standard"}}))
+    t = np.arange(0.0, 9.5, 0.005)
+    with open(tmp_path / "gauges.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["time_s", "gauge", "x_m", "eta_m"])
+        for i, x in enumerate(SECOND_HARMONIC_GAUGES_M):
+            z1 = 0.4 * H * np.exp(-0.4 * x - 1j * k * x)
+            z2 = 0.8 * stokes * z1 ** 2 + 0.025 * H * np.exp(-1j * (k2 * x - 0.4))
+            eta = np.real(z1 * np.exp(1j * omega * t) + z2 * np.exp(2j * omega * t))
+            for tt, e in zip(t, eta):
+                w.writerow([f"{tt:.3f}", f"G{i}", x, e])
+    r = flume_second_harmonic(tmp_path, periods=4, start_s=5.0)
+    reach = waves.group_velocity_m_s(T / 2, h) * (5.0 - 1.0 * T)      # 1.59 m from the face at 0.3 m
+    assert r["x_m"] == [x for x in SECOND_HARMONIC_GAUGES_M if x - 0.3 <= reach] and len(r["x_m"]) == 7
+    assert r["bound_over_stokes"] == pytest.approx(0.8, abs=1e-3)
+    assert r["free_height_rel"] == pytest.approx(0.05, abs=1e-3)
+    assert r["residual_rel"] < 1e-3 and r["order"] == 2
+    assert r["first_height_rel"][0] == pytest.approx(0.8 * math.exp(-0.2), rel=1e-3)
+    with pytest.raises(ValueError, match="past the record's end"):
+        flume_second_harmonic(tmp_path, periods=5, start_s=5.0)
+
+
+def test_solitary_fit_of_a_synthetic_record(tmp_path):
+    """validation.solitary_fit on gauge records made by hand: a solitary wave of H/h = 0.1
+    on 0.4 m, 0.9 H high at every gauge, passing at 0.97 of theory's celerity, on a level
+    raised 5 mm, with a noise of +-3 mm, the last gauge's record ending 0.7 s after its
+    crest as the run's does: the height comes back within 2 % of 0.9 H (the noise moves
+    it by about 1 %), the crest speed within 1 % of 0.97 c (the largest sample would read
+    the height about a fifth high)."""
+    import csv
+    import json
+    from mpsfloe.validation import LOW_SOLITARY_GAUGES_M, solitary_fit
+    H, h = 0.04, 0.4
+    k, c = waves.solitary_kappa(H, h), waves.solitary_celerity(H, h)
+    (tmp_path / "case.json").write_text(json.dumps({"wavemaker": {"depth_m": h, "height_m": H, "x_m": 0.3},
+                                                    "fluid": {"gravity_m_s2": 9.81},
+                                                    "particles": {"spacing_m": 0.01}}))
+    rng = np.random.default_rng(1)
+    t = np.arange(0.0, 6.0, 0.01)
+    with open(tmp_path / "gauges.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["time_s", "gauge", "x_m", "eta_m"])
+        for n, x in enumerate(LOW_SOLITARY_GAUGES_M):
+            eta = 0.9 * H / np.cosh(k * c * (t - 2.8 - (x - 0.3) / (0.97 * c))) ** 2 + 0.005
+            eta += rng.uniform(-0.003, 0.003, t.size)
+            for tt, e in zip(t, eta):
+                w.writerow([f"{tt:.2f}", f"S{n + 1}", x, e])
+    r = solitary_fit(tmp_path)
+    for gauge in r["gauges"].values():
+        assert gauge["height_rel"] == pytest.approx(0.9, rel=0.02)
+        assert gauge["offset_m"] == pytest.approx(0.005, abs=5e-4)
+    assert r["crest_speed_m_s"] == pytest.approx(0.97 * c, rel=0.01)
+
+
+def test_group_velocity_limits():
+    """waves.group_velocity_m_s: sqrt(g h) for a long wave (kh = 0.01) and half the phase
+    speed g / omega in deep water (kh = 10), to 1e-4."""
+    h = 0.2
+    long_T = 2 * math.pi / (0.01 / h * math.sqrt(9.81 * h))        # kh = 0.01
+    assert waves.group_velocity_m_s(long_T, h) == pytest.approx(math.sqrt(9.81 * h), rel=1e-4)
+    deep_T = 2 * math.pi / math.sqrt(9.81 * 10.0 / h)               # kh = 10 (tanh = 1)
+    assert waves.group_velocity_m_s(deep_T, h) == pytest.approx(9.81 * deep_T / (4 * math.pi), rel=1e-4)

@@ -120,6 +120,23 @@ def sloshing_rows(runs: dict) -> list[tuple[str, str, str]]:
             for label, r in runs.items()]
 
 
+def second_order_rows(waves: dict) -> list[tuple[str, str, str]]:
+    """README rows of the second-order paddle: per wave, the free second harmonic left with
+    order 2 against the first-order paddle's, and the bound part against Stokes's."""
+    rows = []
+    for label, runs in waves.items():
+        one, two = runs.get("order 1"), runs.get("order 2")
+        if one is None or two is None:
+            continue
+        rows.append((f"second-order paddle (`order = 2`), free second harmonic, {label}, d = 1 cm",
+                     "at most 10 % of the first-order paddle's; bound part = Stokes's B2",
+                     f"{two['free_height_rel']:.3f} H against {one['free_height_rel']:.3f} H with order 1 "
+                     f"({100 * two['free_height_rel'] / one['free_height_rel']:.0f} %; theory's first-order value "
+                     f"{one['free_first_order_theory_rel']:.3f} H; gauge noise {two['residual_rel']:.3f} H); "
+                     f"bound {two['bound_over_stokes']:.2f} of Stokes's"))
+    return rows
+
+
 def readme_validation(res: dict) -> str:
     h = hydrostatic_rows(res["hydrostatic"])
     dams = dam_rows(res["dam_break"])
@@ -163,6 +180,7 @@ def readme_validation(res: dict) -> str:
          pct(first["crest_m"] / cn["height_m"] - 1)),
         ("paddle stroke", "integral of c eta / (h + eta)", "to 1e-3"),
         *sloshing_rows(res.get("sloshing", {})),
+        *second_order_rows(res.get("second_order", {})),
     ]
     lines = ["| check | reference | result |", "|---|---|---|"]
     lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
@@ -316,6 +334,27 @@ def flume_table(res: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def second_order_table(res: dict) -> str:
+    """The free and bound second harmonics with the paddle of order 1 and 2
+    (validation.run_flume_second_harmonic, flume_second_harmonic)."""
+    waves = res.get("second_order")
+    if not waves:
+        return "(not measured yet: run `mpsfloe validate --only second_order`)\n"
+    lines = ["Regular waves in the wave_flume (h = 0.2 m, d = 1 cm, H a third of Miche's limit): the second "
+             "harmonic at the gauges the free harmonic has reached, split into its bound part (against the "
+             "second-order Stokes wave's) and its free part (against the free harmonic a first-order paddle "
+             "makes in theory, Madsen 1971); the fit's rms residual is the gauges' noise at 2 omega:", "",
+             "| wave | paddle | window | gauges | bound / Stokes | free harmonic | first-order theory's free "
+             "harmonic | residual |", "|---|---|---|---|---|---|---|---|"]
+    for label, runs in waves.items():
+        for name, r in runs.items():
+            lines.append(f"| {label} | {name} | {r['window_s'][0]:g}-{r['window_s'][1]:g} s | "
+                         f"{len(r['x_m'])} ({r['x_m'][0]:g}-{r['x_m'][-1]:g} m) | {r['bound_over_stokes']:.2f} | "
+                         f"**{r['free_height_rel']:.3f} H** | {r['free_first_order_theory_rel']:.3f} H | "
+                         f"{r['residual_rel']:.3f} H |")
+    return "\n".join(lines) + "\n"
+
+
 def focused_group_table(res: dict) -> str:
     """The focused group made by wave = "elevation" (validation.run_focused_group)."""
     r = res.get("focused_group")
@@ -356,6 +395,7 @@ TARGETS = {"validation": (ROOT / "README.md", readme_validation),
            "paddle_theory": (ROOT / "docs" / "validation.md", paddle_theory_table),
            "paddle_absorption": (ROOT / "docs" / "validation.md", paddle_absorption_table),
            "flume": (ROOT / "docs" / "validation.md", flume_table),
+           "second_order": (ROOT / "docs" / "validation.md", second_order_table),
            "regular_absorption": (ROOT / "docs" / "validation.md", regular_absorption_table),
            "focused_group": (ROOT / "docs" / "validation.md", focused_group_table),
            "sloshing": (ROOT / "docs" / "validation.md", sloshing_table)}

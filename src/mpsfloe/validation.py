@@ -536,6 +536,57 @@ def crest_heights(run_dir: Path) -> dict[str, dict]:
     return out
 
 
+LOW_SOLITARY_GAUGES_M = (1.3, 2.3, 3.3, 4.3, 5.3)   # 1-5 m from the paddle
+
+
+def run_low_solitary(run_dir: Path, height_m: float = 0.04, depth_m: float = 0.4, theory: str = "auto",
+                     spacing_m: float = 0.01, end_time_s: float = 6.0, overrides=()) -> dict:
+    """A solitary wave of H/h = 0.1 (by default 4 cm on 0.4 m, four particles high at
+    d = 1 cm; in the solitary_wave tank's 0.2 m it would be two): the solitary_wave case
+    deepened to depth_m and lengthened to 9 m, so the crest passes five gauges 1-5 m
+    from the paddle before the wave's front comes back from the end wall; solitary_fit
+    of the record."""
+    top = depth_m + 0.25
+    run_case("solitary_wave", run_dir, [
+        f"particles.spacing_m={spacing_m}", f"time.end_time_s={end_time_s}", "output.vtu=false",
+        "domain.x_max_m=9.0", f"domain.y_max_m={top}", "solids.0.x_max_m=9.0", f"solids.0.y_max_m={top}",
+        "fluid_regions.0.x_max_m=9.0", f"fluid_regions.0.y_max_m={depth_m}",
+        f"wavemaker.depth_m={depth_m}", f"wavemaker.y_max_m={top - 0.05}", f"wavemaker.height_m={height_m}",
+        f"wavemaker.theory='{theory}'",
+        "gauges=[" + ", ".join(f"{{name = 'S{n + 1}', x_m = {x}}}" for n, x in enumerate(LOW_SOLITARY_GAUGES_M))
+        + "]", *overrides])
+    return solitary_fit(run_dir)
+
+
+def solitary_fit(run_dir: Path) -> dict:
+    """A solitary-wave run's crest at each gauge from a fit, not from the largest sample:
+    eta(t) = A sech^2(kappa c (t - t0)) + B with theory's kappa and c for the asked H and
+    the still depth (waves.solitary_kappa, solitary_celerity), least squares over the
+    whole record; B takes the level's slow offset (the standard scheme's water swells by
+    a few millimetres in its first second) and A is not biased up by the surface's noise,
+    as the largest sample is. Returns A / H and t0 per gauge, B, and the crest speed
+    (the slope of x against t0 over all gauges) against c."""
+    from scipy.optimize import curve_fit
+    case = json.loads((Path(run_dir) / "case.json").read_text())
+    wm = case["wavemaker"]
+    H, h = wm["height_m"], wm["depth_m"]
+    rate = waves.solitary_kappa(H, h) * waves.solitary_celerity(H, h, case["fluid"]["gravity_m_s2"])
+    g = read_csv(Path(run_dir) / "gauges.csv")
+    out = {"height_m": H, "depth_m": h, "spacing_m": case["particles"]["spacing_m"],
+           "celerity_m_s": waves.solitary_celerity(H, h, case["fluid"]["gravity_m_s2"]), "gauges": {}}
+    for name in dict.fromkeys(g["gauge"].tolist()):
+        sel = g["gauge"] == name
+        t, eta = g["time_s"][sel], np.nan_to_num(g["eta_m"][sel])
+        (amp, t0, offset), _ = curve_fit(lambda tt, a, tc, b: a / np.cosh(rate * (tt - tc)) ** 2 + b, t, eta,
+                                         p0=[H, float(t[np.argmax(eta)]), 0.0])
+        out["gauges"][name] = {"x_m": float(g["x_m"][sel][0]), "height_rel": float(amp / H),
+                               "crest_time_s": float(t0), "offset_m": float(offset)}
+    x = [v["x_m"] for v in out["gauges"].values()]
+    t0 = [v["crest_time_s"] for v in out["gauges"].values()]
+    out["crest_speed_m_s"] = float(np.polyfit(t0, x, 1)[0])
+    return out
+
+
 def crest_kinematics(pos_m: np.ndarray, vel_m_s: np.ndarray, x_from_m: float, x_to_m: float,
                      still_y_m: float, bed_y_m, spacing_m: float, g_m_s2: float = 9.81) -> dict:
     """The crest of one snapshot's fluid between x_from_m and x_to_m, and the kinematic
@@ -861,6 +912,114 @@ def flume_harmonics(run_dir: Path, height_m: float, period_s: float, periods: in
     return out
 
 
+SECOND_HARMONIC_GAUGES_M = tuple(round(0.5 + 0.2 * i, 2) for i in range(11))   # 0.5-2.5 m
+
+
+def second_harmonic_split(x_m: np.ndarray, z1: np.ndarray, z2: np.ndarray, k_free_1_m: float) -> dict:
+    """The second harmonic along a flume split into its bound and free parts: the least-
+    squares fit of Z2(x) = b Z1(x)^2 + F exp(-i k2 x) to the complex amplitudes Z1, Z2 of
+    the first and second harmonics at gauges x (waves.complex_amplitude's convention,
+    eta = Re[Z e^(i omega t)], so a wave travelling to +x has Z ~ exp(-i k x)). The bound
+    harmonic is locked to the local first harmonic, whatever its decay along the flume
+    (b = B2 / a^2 for a Stokes wave a cos theta + B2 cos 2 theta); the free one travels on
+    its own, k2 from omega2^2 = g k2 tanh(k2 h) at 2 omega, undamped over the gauges. The
+    free part's wavelength must differ from the bound's by enough over the gauges' span
+    for the two to separate; the fit's rms residual says how well two waves describe Z2."""
+    x = np.asarray(x_m, float)
+    a = np.column_stack([np.asarray(z1) ** 2, np.exp(-1j * k_free_1_m * x)])
+    (b, free), *_ = np.linalg.lstsq(a, np.asarray(z2), rcond=None)
+    residual = np.asarray(z2) - a @ np.array([b, free])
+    return {"bound_coefficient_1_m": complex(b), "free_m": complex(free),
+            "residual_rms_m": float(np.sqrt(np.mean(np.abs(residual) ** 2)))}
+
+
+def run_flume_second_harmonic(run_dir: Path, order: int, start_s: float, periods: int, end_time_s: float = 11.0,
+                              overrides=()) -> dict:
+    """The wave_flume's regular wave (by default H = 4.5 cm, T = 1 s; overrides set
+    others) with the paddle of wavemaker.order `order`, gauges every 0.2 m from 0.5 to
+    2.5 m, to end_time_s; flume_second_harmonic over `periods` periods from start_s."""
+    run_case("wave_flume", run_dir, [
+        f"time.end_time_s={end_time_s}", "output.vtu=false", f"wavemaker.order={order}",
+        "gauges=[" + ", ".join(f"{{name = 'G{i}', x_m = {x:.2f}}}" for i, x in enumerate(SECOND_HARMONIC_GAUGES_M))
+        + "]", *overrides])
+    return flume_second_harmonic(run_dir, periods, start_s)
+
+
+def flume_second_harmonic(run_dir: Path, periods: int = 5, start_s: float = 3.0) -> dict:
+    """A regular-wave run's second harmonic split into bound and free parts
+    (second_harmonic_split) over the `periods` whole periods from start_s, from the gauges
+    that the free harmonic has reached by start_s: it travels at its own group velocity
+    c_g(2 omega), slower than the first harmonic's, from the paddle's face once the ramp is
+    over, so a gauge x from the face counts if x <= c_g(2 omega) (start_s - ramp). Returns
+    the bound coefficient against the second-order Stokes wave's B2 / a^2
+    (waves.stokes_bound_second_m), the free harmonic's height 2 |F| as a share of H and
+    against the free harmonic a first-order piston makes (Madsen 1971: the paddle's
+    second-harmonic amplitude X2 that cancels it, waves.madsen_second_stroke_m, makes
+    F(k2 h) |X2| through the piston's transfer function at 2 omega, and the first-order
+    paddle makes the same with the opposite sign); the case's wave and scheme. A window
+    past the record's end, or fewer than three gauges reached, is refused (ValueError)."""
+    case = json.loads((Path(run_dir) / "case.json").read_text())
+    wm = case["wavemaker"]
+    h, H, T = wm["depth_m"], wm["height_m"], wm["period_s"]
+    omega = 2.0 * math.pi / T
+    k = waves.linear_wavenumber(T, h)
+    k2 = waves.linear_wavenumber(T / 2.0, h)
+    reach_m = waves.group_velocity_m_s(T / 2.0, h) * (start_s - wm.get("ramp_periods", 0.0) * T)
+    g = read_csv(Path(run_dir) / "gauges.csv")
+    t_end = start_s + periods * T
+    if t_end > float(g["time_s"].max()) + 1e-6:
+        raise ValueError(f"the window {start_s:g}-{t_end:g} s runs past the record's end "
+                         f"({float(g['time_s'].max()):g} s)")
+    xs, z1, z2 = [], [], []
+    for name in dict.fromkeys(g["gauge"]):
+        sel = (g["gauge"] == name) & (g["time_s"] >= start_s - 1e-9) & (g["time_s"] <= t_end + 1e-9)
+        if float(g["x_m"][sel][0]) - wm["x_m"] > reach_m:
+            continue
+        t, eta = g["time_s"][sel], g["eta_m"][sel]
+        xs.append(float(g["x_m"][sel][0]))
+        z1.append(waves.complex_amplitude(t, eta, omega))
+        z2.append(waves.complex_amplitude(t, eta, 2.0 * omega))
+    if len(xs) < 3:
+        raise ValueError(f"the free second harmonic has reached {len(xs)} gauges by {start_s:g} s "
+                         f"({reach_m:.2f} m from the paddle); start later")
+    fit = second_harmonic_split(np.array(xs), np.array(z1), np.array(z2), k2)
+    stokes = waves.stokes_bound_second_m(H, k, h) / (H / 2.0) ** 2
+    free_first_order = abs(waves.madsen_second_stroke_m(H, k, h)) * float(waves.biesel_piston_ratio(k2, h))
+    return {"order": wm.get("order", 1), "scheme": case["mps"]["scheme"], "spacing_m": case["particles"]["spacing_m"],
+            "kh": k * h, "window_s": [start_s, t_end], "x_m": xs,
+            "first_height_rel": [2.0 * abs(z) / H for z in z1], "second_height_rel": [2.0 * abs(z) / H for z in z2],
+            "bound_over_stokes": abs(fit["bound_coefficient_1_m"]) / stokes,
+            "free_height_rel": 2.0 * abs(fit["free_m"]) / H,
+            "free_first_order_theory_rel": 2.0 * free_first_order / H,
+            "stokes_bound_rel": 2.0 * waves.stokes_bound_second_m(H, k, h) / H,
+            "residual_rel": 2.0 * fit["residual_rms_m"] / H}
+
+
+def plot_second_harmonic(results: dict[str, dict], path: Path) -> None:
+    """Per wave (validation's SECOND_ORDER_WAVES): the second harmonic's height along the
+    flume with the paddle of order 1 and of order 2, beside the bound harmonic of the
+    second-order Stokes wave on each run's measured first harmonic."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(results), figsize=(5.5 * len(results), 4.0), squeeze=False)
+    for ax, (label, runs) in zip(axes[0], results.items()):
+        for (name, r), colour in zip(runs.items(), ("C0", "C3")):
+            x = np.array(r["x_m"])
+            ax.plot(x, r["second_height_rel"], "o-", color=colour,
+                    label=f"{name}: free part {r['free_height_rel']:.3f} H")
+            bound = r["stokes_bound_rel"] * np.array(r["first_height_rel"]) ** 2   # B2 grows as H1^2
+            ax.plot(x, bound, ":", color=colour,
+                    label=f"Stokes bound harmonic on {name}'s first harmonic")
+        ax.set(title=label, xlabel="x (m)", ylabel="second-harmonic height / H")
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    fig.suptitle("second harmonic along the flume, d = 1 cm", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def run_sloshing(run_dir: Path, spacing_m: float = 0.01, end_time_s: float = 8.0, overrides=()) -> dict:
     """The built-in `sloshing` box (its first standing mode let go from rest) run into
     run_dir without snapshots; sloshing_decay of its gauges."""
@@ -1051,7 +1210,13 @@ def plot_channel(run_dir: Path, path: Path) -> None:
 
 
 VALIDATIONS = ("hydrostatic", "still_water", "plate", "impact", "dam_break", "channel", "waves", "focused_group",
-               "sloshing", "regular_absorption")
+               "sloshing", "regular_absorption", "second_order")
+
+# the regular waves of `mpsfloe validate --only second_order` (H a third of Miche's limit
+# in the wave_flume's 0.2 m): label -> (T, H, window start, periods); each window starts
+# once the free second harmonic has reached six or more gauges
+SECOND_ORDER_WAVES = {"kh = 0.69 (T = 1.4 s, H = 5.2 cm)": (1.4, 0.052, 5.0, 4),
+                      "kh = 0.82 (T = 1.2 s, H = 4.9 cm)": (1.2, 0.049, 6.0, 4)}
 
 # the sloshing runs of `mpsfloe validate --only sloshing`: label -> (d, overrides)
 SLOSHING_RUNS = {"standard, d = 1 cm": (0.01, []), "standard, d = 0.5 cm": (0.005, []),
@@ -1141,6 +1306,16 @@ def validate_all(out_dir: Path, only=None) -> dict:
                                 for n, (label, over) in enumerate(flumes)}
             summary["paddle_theory"] = {th: run_short_crest(Path(tmp) / f"crest_{th}", th)
                                         for th in ("long_wave", "linear")}
+        if "second_order" in wanted:
+            second = {}
+            for n, (label, (T, H, start, periods)) in enumerate(SECOND_ORDER_WAVES.items()):
+                second[label] = {}
+                for order in (1, 2):
+                    second[label][f"order {order}"] = run_flume_second_harmonic(
+                        Path(tmp) / f"second_{n}_{order}", order, start, periods, 11.0,
+                        [f"wavemaker.period_s={T}", f"wavemaker.height_m={H}"])
+            plot_second_harmonic(second, out_dir / "second_harmonic.png")
+            summary["second_order"] = second
         if "focused_group" in wanted:
             summary["focused_group"] = run_focused_group(Path(tmp) / "focused")
         if "sloshing" in wanted:

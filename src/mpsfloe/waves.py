@@ -196,6 +196,13 @@ def linear_wavenumber(period_s: float, depth_m: float, g_m_s2: float = 9.81) -> 
     return float(linear_kh(2.0 * math.pi / period_s, depth_m, g_m_s2)[0]) / depth_m
 
 
+def group_velocity_m_s(period_s: float, depth_m: float, g_m_s2: float = 9.81) -> float:
+    """c_g = (omega / k) (1 + 2kh / sinh 2kh) / 2, linear theory."""
+    k = linear_wavenumber(period_s, depth_m, g_m_s2)
+    kh2 = 2.0 * k * depth_m
+    return math.pi / (period_s * k) * (1.0 + kh2 / math.sinh(kh2))
+
+
 def biesel_piston_ratio(k_1_m, depth_m: float):
     """H / S of a piston (Biesel 1951): 2 (cosh 2kh - 1) / (sinh 2kh + 2kh), for a k or an
     array of them (2kh capped at 700, where the ratio is 2 to round-off, against overflow)."""
