@@ -562,9 +562,9 @@ def solitary_fit(run_dir: Path) -> dict:
     """A solitary-wave run's crest at each gauge from a fit, not from the largest sample:
     eta(t) = A sech^2(kappa c (t - t0)) + B with theory's kappa and c for the asked H and
     the still depth (waves.solitary_kappa, solitary_celerity), least squares over the
-    whole record; B takes the level's slow offset (the standard scheme's water swells by
-    a few millimetres in its first second) and A is not biased up by the surface's noise,
-    as the largest sample is. Returns A / H and t0 per gauge, B, and the crest speed
+    whole record; B takes the level's slow offset (with the standard scheme the surface
+    the gauges read stands a few millimetres higher after the first second, before any
+    wave) and A is not biased up by the surface's noise, as the largest sample is. Returns A / H and t0 per gauge, B, and the crest speed
     (the slope of x against t0 over all gauges) against c."""
     from scipy.optimize import curve_fit
     case = json.loads((Path(run_dir) / "case.json").read_text())
@@ -1011,10 +1011,11 @@ def plot_second_harmonic(results: dict[str, dict], path: Path) -> None:
             bound = r["stokes_bound_rel"] * np.array(r["first_height_rel"]) ** 2   # B2 grows as H1^2
             ax.plot(x, bound, ":", color=colour,
                     label=f"Stokes bound harmonic on {name}'s first harmonic")
-        ax.set(title=label, xlabel="x (m)", ylabel="second-harmonic height / H")
+        spacing_cm = 100 * next(iter(runs.values()))["spacing_m"]
+        ax.set(title=f"{label}, d = {spacing_cm:g} cm", xlabel="x (m)", ylabel="second-harmonic height / H")
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
-    fig.suptitle("second harmonic along the flume, d = 1 cm", fontsize=10)
+    fig.suptitle("second harmonic along the flume", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
