@@ -128,7 +128,8 @@ def second_order_rows(waves: dict) -> list[tuple[str, str, str]]:
         one, two = runs.get("order 1"), runs.get("order 2")
         if one is None or two is None:
             continue
-        rows.append((f"second-order paddle (`order = 2`), free second harmonic, {label}, d = 1 cm",
+        rows.append((f"second-order paddle (`order = 2`), free second harmonic, {label}, "
+                     f"d = {100 * two['spacing_m']:g} cm",
                      "at most 10 % of the first-order paddle's; bound part = Stokes's B2",
                      f"{two['free_height_rel']:.3f} H against {one['free_height_rel']:.3f} H with order 1 "
                      f"({100 * two['free_height_rel'] / one['free_height_rel']:.0f} %; theory's first-order value "
@@ -340,8 +341,9 @@ def second_order_table(res: dict) -> str:
     waves = res.get("second_order")
     if not waves:
         return "(not measured yet: run `mpsfloe validate --only second_order`)\n"
-    lines = ["Regular waves in the wave_flume (h = 0.2 m, d = 1 cm, H a third of Miche's limit): the second "
-             "harmonic at the gauges the free harmonic has reached, split into its bound part (against the "
+    spacing_cm = 100 * next(iter(next(iter(waves.values())).values()))["spacing_m"]
+    lines = [f"Regular waves in the wave_flume (h = 0.2 m, d = {spacing_cm:g} cm, H a third of Miche's limit): "
+             "the second harmonic at the gauges the free harmonic has reached, split into its bound part (against the "
              "second-order Stokes wave's) and its free part (against the free harmonic a first-order paddle "
              "makes in theory, Madsen 1971); the fit's rms residual is the gauges' noise at 2 omega:", "",
              "| wave | paddle | window | gauges | bound / Stokes | free harmonic | first-order theory's free "

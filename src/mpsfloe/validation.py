@@ -564,16 +564,18 @@ def solitary_fit(run_dir: Path) -> dict:
     the still depth (waves.solitary_kappa, solitary_celerity), least squares over the
     whole record; B takes the level's slow offset (with the standard scheme the surface
     the gauges read stands a few millimetres higher after the first second, before any
-    wave) and A is not biased up by the surface's noise, as the largest sample is. Returns A / H and t0 per gauge, B, and the crest speed
-    (the slope of x against t0 over all gauges) against c."""
+    wave) and A is not biased up by the surface's noise, as the largest sample is.
+    Returns A / H and t0 per gauge, B, and the crest speed (the slope of x against t0
+    over all gauges) against c."""
     from scipy.optimize import curve_fit
     case = json.loads((Path(run_dir) / "case.json").read_text())
     wm = case["wavemaker"]
     H, h = wm["height_m"], wm["depth_m"]
-    rate = waves.solitary_kappa(H, h) * waves.solitary_celerity(H, h, case["fluid"]["gravity_m_s2"])
+    c = waves.solitary_celerity(H, h, case["fluid"]["gravity_m_s2"])
+    rate = waves.solitary_kappa(H, h) * c
     g = read_csv(Path(run_dir) / "gauges.csv")
-    out = {"height_m": H, "depth_m": h, "spacing_m": case["particles"]["spacing_m"],
-           "celerity_m_s": waves.solitary_celerity(H, h, case["fluid"]["gravity_m_s2"]), "gauges": {}}
+    out = {"height_m": H, "depth_m": h, "spacing_m": case["particles"]["spacing_m"], "celerity_m_s": c,
+           "gauges": {}}
     for name in dict.fromkeys(g["gauge"].tolist()):
         sel = g["gauge"] == name
         t, eta = g["time_s"][sel], np.nan_to_num(g["eta_m"][sel])
@@ -964,7 +966,7 @@ def flume_second_harmonic(run_dir: Path, periods: int = 5, start_s: float = 3.0)
     omega = 2.0 * math.pi / T
     k = waves.linear_wavenumber(T, h)
     k2 = waves.linear_wavenumber(T / 2.0, h)
-    reach_m = waves.group_velocity_m_s(T / 2.0, h) * (start_s - wm.get("ramp_periods", 0.0) * T)
+    reach_m = waves.group_velocity_m_s(T / 2.0, h) * (start_s - wm["ramp_periods"] * T)
     g = read_csv(Path(run_dir) / "gauges.csv")
     t_end = start_s + periods * T
     if t_end > float(g["time_s"].max()) + 1e-6:
@@ -973,25 +975,26 @@ def flume_second_harmonic(run_dir: Path, periods: int = 5, start_s: float = 3.0)
     xs, z1, z2 = [], [], []
     for name in dict.fromkeys(g["gauge"]):
         sel = (g["gauge"] == name) & (g["time_s"] >= start_s - 1e-9) & (g["time_s"] <= t_end + 1e-9)
-        if float(g["x_m"][sel][0]) - wm["x_m"] > reach_m:
+        x = float(g["x_m"][sel][0])
+        if x - wm["x_m"] > reach_m:
             continue
         t, eta = g["time_s"][sel], g["eta_m"][sel]
-        xs.append(float(g["x_m"][sel][0]))
+        xs.append(x)
         z1.append(waves.complex_amplitude(t, eta, omega))
         z2.append(waves.complex_amplitude(t, eta, 2.0 * omega))
     if len(xs) < 3:
         raise ValueError(f"the free second harmonic has reached {len(xs)} gauges by {start_s:g} s "
                          f"({reach_m:.2f} m from the paddle); start later")
     fit = second_harmonic_split(np.array(xs), np.array(z1), np.array(z2), k2)
-    stokes = waves.stokes_bound_second_m(H, k, h) / (H / 2.0) ** 2
+    stokes_m = waves.stokes_bound_second_m(H, k, h)
     free_first_order = abs(waves.madsen_second_stroke_m(H, k, h)) * float(waves.biesel_piston_ratio(k2, h))
-    return {"order": wm.get("order", 1), "scheme": case["mps"]["scheme"], "spacing_m": case["particles"]["spacing_m"],
+    return {"order": wm["order"], "scheme": case["mps"]["scheme"], "spacing_m": case["particles"]["spacing_m"],
             "kh": k * h, "window_s": [start_s, t_end], "x_m": xs,
             "first_height_rel": [2.0 * abs(z) / H for z in z1], "second_height_rel": [2.0 * abs(z) / H for z in z2],
-            "bound_over_stokes": abs(fit["bound_coefficient_1_m"]) / stokes,
+            "bound_over_stokes": abs(fit["bound_coefficient_1_m"]) / (stokes_m / (H / 2.0) ** 2),
             "free_height_rel": 2.0 * abs(fit["free_m"]) / H,
             "free_first_order_theory_rel": 2.0 * free_first_order / H,
-            "stokes_bound_rel": 2.0 * waves.stokes_bound_second_m(H, k, h) / H,
+            "stokes_bound_rel": 2.0 * stokes_m / H,
             "residual_rel": 2.0 * fit["residual_rms_m"] / H}
 
 
