@@ -160,3 +160,13 @@ def test_bad_gradient_keys_name_the_key(override, words):
     with pytest.raises(CaseError) as err:
         load_case("dam_break", [override])
     assert all(w in str(err.value) for w in words)
+
+
+def test_second_order_theory_is_named_and_checked():
+    """wavemaker.second_order_theory: "full" by default, "long_wave" by name, anything
+    else named in the message."""
+    assert load_case("wave_flume")[0].wavemaker.second_order_theory == "full"
+    assert load_case("wave_flume", ['wavemaker.second_order_theory="long_wave"'])[0].wavemaker.second_order_theory == "long_wave"
+    with pytest.raises(CaseError) as err:
+        load_case("wave_flume", ['wavemaker.second_order_theory="schaffer"'])
+    assert "wavemaker.second_order_theory" in str(err.value)

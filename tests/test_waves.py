@@ -125,24 +125,88 @@ def test_madsen_second_order_paddle_tends_to_the_long_wave_law():
     assert abs(waves.madsen_second_stroke_m(0.05, 40.0, 1.0)) < 0.01 * 0.05 / 4   # deep: under 1 % of S/2
 
 
+def _schaffer_piston_second_stroke(height_m, period_s, depth_m, n_modes, g=9.81):
+    """Schaffer's (1996) closed form of the superharmonic transfer function, his eq. (41)
+    with (20), (21), (25d) and (33), at one frequency for a piston (hinge depth l -> inf,
+    so M1 = M2 = 0): F+ = K^2 h / (c_0^2 (2 omega)^3) [-(g / omega) sum_j c_j k_j^2 /
+    (k_j^2 - K^2) (omega^2 - 4 omega^2) + sum_jl c_j c_l (k_j + k_l) / ((k_j + k_l)^2 - K^2)
+    H_jl], c_j = (omega^2 h / g) / D_j, D_j = (k_j h / 2) (k_j h / (sinh k_j h cosh k_j h) + 1),
+    H_jl = 2 omega (omega^2 - g^2 k_j k_l / omega^2) + omega^3 - g^2 (k_j^2 + k_l^2) / (2 omega);
+    its paddle amplitude is i F+ (H/2)^2 / (2 h) in the convention of eq. (W4). Returned
+    as (a, b) of a sin(2 omega t) + b cos(2 omega t)."""
+    h, omega = depth_m, 2 * math.pi / period_s
+    k = np.concatenate([[waves.linear_wavenumber(period_s, h)],
+                        1j * waves.evanescent_wavenumbers_1_m(omega, h, n_modes)]).astype(complex)
+    big_k = waves.linear_wavenumber(period_s / 2, h)
+    c = (omega ** 2 * h / g) / ((k * h / 2) * (k * h / (np.sinh(k * h) * np.cosh(k * h)) + 1))
+    kj, kl = np.meshgrid(k, k, indexing="ij")
+    h_jl = 2 * omega * (omega ** 2 - g ** 2 * kj * kl / omega ** 2) + omega ** 3 - g ** 2 * (kj ** 2 + kl ** 2) / (2 * omega)
+    paddle = -(g / omega) * np.sum(c * k ** 2 / (k ** 2 - big_k ** 2) * (omega ** 2 - 4 * omega ** 2))
+    forced = np.sum(np.outer(c, c) * (kj + kl) / ((kj + kl) ** 2 - big_k ** 2) * h_jl)
+    f_plus = big_k ** 2 * h / (c[0] ** 2 * (2 * omega) ** 3) * (paddle + forced)
+    xi_2 = 1j * f_plus * (height_m / 2) ** 2 / (2 * h)
+    return xi_2.imag, xi_2.real
+
+
+@pytest.mark.parametrize("period_s", [3.0, 1.4, 1.2, 1.0, 0.5])
+def test_full_second_order_paddle_is_schaffers(period_s):
+    """eqs. (W1)-(W4), derived here from the second-order boundary-value problem, against
+    Schaffer's (1996) closed form (a different route: his Green's-theorem solution) at
+    kh = 0.30-3.2, with the evanescent modes: the same to round-off. Without them (one
+    mode) the two also agree with each other and not with Madsen's (M1) at kh = 0.82."""
+    h, H = 0.2, 0.03
+    for n in (0, 40):
+        ours = waves.full_second_stroke_m(H, period_s, h, n_modes=n)
+        np.testing.assert_allclose(ours, _schaffer_piston_second_stroke(H, period_s, h, n), rtol=1e-9, atol=1e-15)
+    k = waves.linear_wavenumber(1.2, h)
+    assert waves.full_second_stroke_m(H, 1.2, h, n_modes=0)[0] / waves.madsen_second_stroke_m(H, k, h) > 1.2
+
+
+def test_full_second_order_paddle_limits_and_modes():
+    """The evanescent wavenumbers solve kappa tan(kappa h) = -omega^2 / g in their own
+    intervals; 200 modes are converged to 0.1 % (against 1,600); as kh -> 0 the full
+    theory tends to Madsen's long-wave (M1), at kh = 0.69 it asks for 23 % more motion
+    (the share of the first-order free harmonic that (M1) leaves)."""
+    h, H = 0.2, 0.03
+    omega = 2 * math.pi / 1.4
+    kappa = waves.evanescent_wavenumbers_1_m(omega, h, 50)
+    np.testing.assert_allclose(kappa * np.tan(kappa * h), -omega ** 2 / 9.81, rtol=1e-10)
+    assert np.all((kappa * h > (np.arange(1, 51) - 0.5) * math.pi) & (kappa * h < np.arange(1, 51) * math.pi))
+    a200 = waves.full_second_stroke_m(H, 1.4, h)[0]
+    assert a200 == pytest.approx(waves.full_second_stroke_m(H, 1.4, h, n_modes=1600)[0], rel=1e-3)
+    k = waves.linear_wavenumber(1.4, h)
+    assert a200 / waves.madsen_second_stroke_m(H, k, h) == pytest.approx(1.23, abs=0.01)
+    gaps = []
+    for kh in (0.2, 0.1, 0.05):
+        T = 2 * math.pi / math.sqrt(9.81 * kh / 0.5 * math.tanh(kh))
+        full, out_of_phase = waves.full_second_stroke_m(0.005, T, 0.5)
+        gaps.append(abs(full / waves.madsen_second_stroke_m(0.005, kh / 0.5, 0.5) - 1))
+        assert abs(out_of_phase) < 1e-3 * full
+    assert gaps[-1] < 1e-4 and gaps[0] > 10 * gaps[-1]
+
+
 def test_second_order_regular_motion_and_its_face_elevation():
     """order = 2: after the ramp the paddle's displacement has Biesel's first harmonic and
-    Madsen's second (Fourier components over whole periods), its velocity is its
+    the full theory's second, in and out of phase (Fourier components over whole
+    periods), or Madsen's with second_order_theory = "long_wave"; its velocity is its
     derivative through the ramp, and the elevation an absorbing paddle expects at its face
-    carries the bound harmonic (S2). Madsen's range (Ursell number) gets a warning."""
+    carries the bound harmonic (S2). The second-order range (Ursell number) gets a warning."""
     h, T, H = 0.2, 1.0, 0.045
     k = waves.linear_wavenumber(T, h)
     omega = 2 * math.pi / T
-    motion = waves.regular_paddle(H, T, h, ramp_periods=2, order=2)
     t = np.linspace(3 * T, 7 * T, 8001)
-    xi = np.array([motion.displacement(x) for x in t])
-    z1 = 2 * np.trapezoid(xi * np.sin(omega * t), t) / (4 * T)
-    z2 = 2 * np.trapezoid(xi * np.sin(2 * omega * t), t) / (4 * T)
-    assert z1 == pytest.approx(0.5 * H / waves.biesel_piston_ratio(k, h), rel=1e-6)
-    assert z2 == pytest.approx(waves.madsen_second_stroke_m(H, k, h), rel=1e-6)
-    for x in (0.3, 1.1, 5.0):
-        fd = (motion.displacement(x + 1e-6) - motion.displacement(x - 1e-6)) / 2e-6
-        assert motion.velocity(x) == pytest.approx(fd, rel=1e-6)
+    a, b = waves.full_second_stroke_m(H, T, h)
+    for theory, (sin2, cos2) in (("full", (a, b)), ("long_wave", (waves.madsen_second_stroke_m(H, k, h), 0.0))):
+        motion = waves.regular_paddle(H, T, h, ramp_periods=2, order=2, second_order_theory=theory)
+        xi = np.array([motion.displacement(x) for x in t])
+        z1 = 2 * np.trapezoid(xi * np.sin(omega * t), t) / (4 * T)
+        assert z1 == pytest.approx(0.5 * H / waves.biesel_piston_ratio(k, h), rel=1e-6)
+        assert 2 * np.trapezoid(xi * np.sin(2 * omega * t), t) / (4 * T) == pytest.approx(sin2, rel=1e-6)
+        assert 2 * np.trapezoid(xi * np.cos(2 * omega * t), t) / (4 * T) == pytest.approx(cos2, abs=1e-6 * abs(sin2))
+        for x in (0.3, 1.1, 5.0):
+            fd = (motion.displacement(x + 1e-6) - motion.displacement(x - 1e-6)) / 2e-6
+            assert motion.velocity(x) == pytest.approx(fd, rel=1e-6)
+    assert abs(b) > 0.05 * a                      # kh = 1.04: the out-of-phase part counts
     eta0 = motion.face_elevation(h)
     bound = waves.stokes_bound_second_m(H, k, h)
     np.testing.assert_allclose([eta0(x) for x in t[::100]],

@@ -121,20 +121,22 @@ def sloshing_rows(runs: dict) -> list[tuple[str, str, str]]:
 
 
 def second_order_rows(waves: dict) -> list[tuple[str, str, str]]:
-    """README rows of the second-order paddle: per wave, the free second harmonic left with
-    order 2 against the first-order paddle's, and the bound part against Stokes's."""
+    """README rows of the second-order paddle: per wave and order-2 theory, the free
+    second harmonic left against the first-order paddle's, and the bound part against
+    Stokes's."""
     rows = []
     for label, runs in waves.items():
-        one, two = runs.get("order 1"), runs.get("order 2")
-        if one is None or two is None:
-            continue
-        rows.append((f"second-order paddle (`order = 2`), free second harmonic, {label}, "
-                     f"d = {100 * two['spacing_m']:g} cm",
-                     "at most 10 % of the first-order paddle's; bound part = Stokes's B2",
-                     f"{two['free_height_rel']:.3f} H against {one['free_height_rel']:.3f} H with order 1 "
-                     f"({100 * two['free_height_rel'] / one['free_height_rel']:.0f} %; theory's first-order value "
-                     f"{one['free_first_order_theory_rel']:.3f} H; gauge noise {two['residual_rel']:.3f} H); "
-                     f"bound {two['bound_over_stokes']:.2f} of Stokes's"))
+        one = runs.get("order 1")
+        for name, two in runs.items():
+            if one is None or two["order"] != 2:
+                continue
+            rows.append((f"second-order paddle ({name}), free second harmonic, {label}, "
+                         f"d = {100 * two['spacing_m']:g} cm",
+                         "at most 10 % of the first-order paddle's; bound part = Stokes's B2",
+                         f"{two['free_height_rel']:.3f} H against {one['free_height_rel']:.3f} H with order 1 "
+                         f"({100 * two['free_height_rel'] / one['free_height_rel']:.0f} %; theory's first-order value "
+                         f"{one['free_first_order_theory_rel']:.3f} H; gauge noise {two['residual_rel']:.3f} H); "
+                         f"bound {two['bound_over_stokes']:.2f} of Stokes's"))
     return rows
 
 
@@ -345,7 +347,7 @@ def second_order_table(res: dict) -> str:
     lines = [f"Regular waves in the wave_flume (h = 0.2 m, d = {spacing_cm:g} cm, H a third of Miche's limit): "
              "the second harmonic at the gauges the free harmonic has reached, split into its bound part (against the "
              "second-order Stokes wave's) and its free part (against the free harmonic a first-order paddle "
-             "makes in theory, Madsen 1971); the fit's rms residual is the gauges' noise at 2 omega:", "",
+             "makes in theory, the full second-order theory's, waves.py eq. W4); the fit's rms residual is the gauges' noise at 2 omega:", "",
              "| wave | paddle | window | gauges | bound / Stokes | free harmonic | first-order theory's free "
              "harmonic | residual |", "|---|---|---|---|---|---|---|---|"]
     for label, runs in waves.items():

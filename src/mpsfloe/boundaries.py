@@ -81,7 +81,7 @@ def paddle_motion(cfg: WavemakerCfg, g_m_s2: float):
         return cnoidal_paddle(height, cfg.period_s, cfg.depth_m, g_m_s2, theory=cfg.theory)
     if cfg.wave == "regular":
         return regular_paddle(height, cfg.period_s, cfg.depth_m, cfg.ramp_periods, g_m_s2,
-                              order=cfg.order)
+                              order=cfg.order, second_order_theory=cfg.second_order_theory)
     if cfg.wave == "timeseries":
         return read_timeseries(cfg.file)
     if cfg.wave == "elevation":

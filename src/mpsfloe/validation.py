@@ -955,10 +955,10 @@ def flume_second_harmonic(run_dir: Path, periods: int = 5, start_s: float = 3.0)
     over, so a gauge x from the face counts if x <= c_g(2 omega) (start_s - ramp). Returns
     the bound coefficient against the second-order Stokes wave's B2 / a^2
     (waves.stokes_bound_second_m), the free harmonic's height 2 |F| as a share of H and
-    against the free harmonic a first-order piston makes (Madsen 1971: the paddle's
-    second-harmonic amplitude X2 that cancels it, waves.madsen_second_stroke_m, makes
-    F(k2 h) |X2| through the piston's transfer function at 2 omega, and the first-order
-    paddle makes the same with the opposite sign); the case's wave and scheme. A window
+    against the free harmonic a first-order piston makes (the full second-order theory's
+    paddle amplitude |X2| that cancels it, waves.full_second_stroke_m, makes F(k2 h) |X2|
+    through the piston's transfer function at 2 omega, and the first-order paddle makes
+    the same with the opposite sign); the case's wave, scheme and second-order theory. A window
     past the record's end, or fewer than three gauges reached, is refused (ValueError)."""
     case = json.loads((Path(run_dir) / "case.json").read_text())
     wm = case["wavemaker"]
@@ -987,8 +987,9 @@ def flume_second_harmonic(run_dir: Path, periods: int = 5, start_s: float = 3.0)
                          f"({reach_m:.2f} m from the paddle); start later")
     fit = second_harmonic_split(np.array(xs), np.array(z1), np.array(z2), k2)
     stokes_m = waves.stokes_bound_second_m(H, k, h)
-    free_first_order = abs(waves.madsen_second_stroke_m(H, k, h)) * float(waves.biesel_piston_ratio(k2, h))
-    return {"order": wm["order"], "scheme": case["mps"]["scheme"], "spacing_m": case["particles"]["spacing_m"],
+    free_first_order = math.hypot(*waves.full_second_stroke_m(H, T, h)) * float(waves.biesel_piston_ratio(k2, h))
+    return {"order": wm["order"], "second_order_theory": wm.get("second_order_theory", "long_wave"),
+            "scheme": case["mps"]["scheme"], "spacing_m": case["particles"]["spacing_m"],
             "kh": k * h, "window_s": [start_s, t_end], "x_m": xs,
             "first_height_rel": [2.0 * abs(z) / H for z in z1], "second_height_rel": [2.0 * abs(z) / H for z in z2],
             "bound_over_stokes": abs(fit["bound_coefficient_1_m"]) / (stokes_m / (H / 2.0) ** 2),
@@ -1000,14 +1001,14 @@ def flume_second_harmonic(run_dir: Path, periods: int = 5, start_s: float = 3.0)
 
 def plot_second_harmonic(results: dict[str, dict], path: Path) -> None:
     """Per wave (validation's SECOND_ORDER_WAVES): the second harmonic's height along the
-    flume with the paddle of order 1 and of order 2, beside the bound harmonic of the
+    flume with each paddle (SECOND_ORDER_PADDLES), beside the bound harmonic of the
     second-order Stokes wave on each run's measured first harmonic."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, len(results), figsize=(5.5 * len(results), 4.0), squeeze=False)
     for ax, (label, runs) in zip(axes[0], results.items()):
-        for (name, r), colour in zip(runs.items(), ("C0", "C3")):
+        for (name, r), colour in zip(runs.items(), ("C0", "C1", "C3")):
             x = np.array(r["x_m"])
             ax.plot(x, r["second_height_rel"], "o-", color=colour,
                     label=f"{name}: free part {r['free_height_rel']:.3f} H")
@@ -1221,6 +1222,9 @@ VALIDATIONS = ("hydrostatic", "still_water", "plate", "impact", "dam_break", "ch
 # once the free second harmonic has reached six or more gauges
 SECOND_ORDER_WAVES = {"kh = 0.69 (T = 1.4 s, H = 5.2 cm)": (1.4, 0.052, 5.0, 4),
                       "kh = 0.82 (T = 1.2 s, H = 4.9 cm)": (1.2, 0.049, 6.0, 4)}
+# ... each made by these paddles: label -> (wavemaker.order, wavemaker.second_order_theory)
+SECOND_ORDER_PADDLES = {"order 1": (1, "full"), "order 2, long-wave theory": (2, "long_wave"),
+                        "order 2, full theory": (2, "full")}
 
 # the sloshing runs of `mpsfloe validate --only sloshing`: label -> (d, overrides)
 SLOSHING_RUNS = {"standard, d = 1 cm": (0.01, []), "standard, d = 0.5 cm": (0.005, []),
@@ -1314,10 +1318,11 @@ def validate_all(out_dir: Path, only=None) -> dict:
             second = {}
             for n, (label, (T, H, start, periods)) in enumerate(SECOND_ORDER_WAVES.items()):
                 second[label] = {}
-                for order in (1, 2):
-                    second[label][f"order {order}"] = run_flume_second_harmonic(
-                        Path(tmp) / f"second_{n}_{order}", order, start, periods, 11.0,
-                        [f"wavemaker.period_s={T}", f"wavemaker.height_m={H}"])
+                for m, (name, (order, theory)) in enumerate(SECOND_ORDER_PADDLES.items()):
+                    second[label][name] = run_flume_second_harmonic(
+                        Path(tmp) / f"second_{n}_{m}", order, start, periods, 11.0,
+                        [f"wavemaker.period_s={T}", f"wavemaker.height_m={H}",
+                         f'wavemaker.second_order_theory="{theory}"'])
             plot_second_harmonic(second, out_dir / "second_harmonic.png")
             summary["second_order"] = second
         if "focused_group" in wanted:

@@ -40,6 +40,32 @@ so its total stroke is the integral of c eta / (h + eta) over the wave.
       eta_2 = k H^2 / 16 cosh kh (2 + cosh 2kh) / sinh^3 kh cos(2 (omega t - k x))      (S2)
   (valid while the Ursell number H L^2 / h^3 stays below 8 pi^2 / 3). As kh -> 0, (M1)
   tends to the second harmonic of Goring's law (G1) applied to that wave.
+  (M1) is a long-wave result (wavemaker.second_order_theory = "long_wave"): beyond
+  kh ~ 0.5 it falls short of the motion that cancels the free harmonic (by 19 % at
+  kh = 0.69, 39 % at 0.82). The full second-order theory (second_order_theory = "full",
+  the default; Schaffer 1996's superharmonic at one frequency) solves the second-order
+  problem with the first-order evanescent modes. With phi_1 = Re{Phi_1 e^{-i omega t}},
+  the paddle xi_1 = Re{i (S/2) e^{-i omega t}}:
+      Phi_1 = sum_j c_j cosh k_j (z + h) e^{i k_j x},  k_0 = k,  k_j = i kappa_j with
+      kappa_j tan(kappa_j h) = -omega^2 / g,  c_j = -omega (i S/2) sinh(k_j h) / (k_j^2 N_j),
+      N_j = h / 2 + sinh(2 k_j h) / (4 k_j)                                          (W1)
+  The quadratic free-surface terms force, at 2 omega on z = 0,
+      F = i omega sum_mn c_m c_n cosh k_m h cosh k_n h e^{i K_mn x}
+              [3 omega^4 / (2 g^2) - k_m k_n - (k_m^2 + k_n^2) / 4],  K_mn = k_m + k_n  (W2)
+  answered by Phi_p = sum_mn A_mn cosh K_mn (z + h) e^{i K_mn x},
+      A_mn = F_mn / (g K_mn sinh K_mn h - 4 omega^2 cosh K_mn h)
+  (its (0, 0) term is the Stokes bound harmonic S2; the others die out away from the
+  paddle). The paddle's second-order condition on x = 0 is
+      phi_2,x = xi_2,t - xi_1 phi_1,xx                                               (W3)
+  and the free progressive wave of 2 omega (wavenumber k2) vanishes when (W3), less the
+  forced solution's velocity, is orthogonal to cosh k2 (z + h):
+      2 i omega xi_2 sinh(k2 h) / k2 = (i S / 4) sum_j k_j^2 c_j I(k_j, k2)
+                                       - sum_mn i K_mn A_mn I(K_mn, k2)              (W4)
+      I(a, b) = int_{-h}^0 cosh a (z + h) cosh b (z + h) dz
+              = (a sinh ah cosh bh - b cosh ah sinh bh) / (a^2 - b^2)
+  with xi_2 = Re{xi_2 e^{-2 i omega t}}. It agrees with Schaffer's (1996) closed form,
+  his eq. (41) for a piston, to round-off; without the evanescent modes (j = 0 only) it
+  is not (M1), and both tend to (M1) as kh -> 0.
 * active absorption at the paddle (wavemaker.absorption; Schaffer & Klopman 2000, whose
   long-wave form is DualSPHysics' AWAS, Altomare et al. 2017): a wave travelling towards
   the paddle, seen at its face as eta_R = eta_measured - eta_0 (eta_0 the progressive
@@ -69,7 +95,7 @@ from scipy.special import ellipe, ellipj, ellipk
 
 BREAKING_H_OVER_h = 0.78   # McCowan's limit for a solitary wave in shallow water
 MICHE_STEEPNESS = 0.142    # Miche's limit H/L = 0.142 tanh(k h)
-MADSEN_URSELL_LIMIT = 8.0 * math.pi ** 2 / 3.0   # H L^2 / h^3 below which (M1) holds (Madsen 1971)
+SECOND_ORDER_URSELL_LIMIT = 8.0 * math.pi ** 2 / 3.0   # H L^2 / h^3 below which second order holds (Madsen 1971)
 
 
 # ----------------------------------------------------------------- solitary wave
@@ -258,6 +284,53 @@ def madsen_second_stroke_m(height_m: float, k_1_m: float, depth_m: float) -> flo
                                                - 2.0 / float(biesel_piston_ratio(k_1_m, depth_m)))
 
 
+def evanescent_wavenumbers_1_m(omega_rad_s: float, depth_m: float, n_modes: int,
+                               g_m_s2: float = 9.81) -> np.ndarray:
+    """kappa_j, j = 1..n_modes, of the evanescent modes at omega: kappa tan(kappa h) =
+    -omega^2 / g (eq. W1), kappa_j h = j pi - e_j with e_j in (0, pi/2) the fixed point of
+    e = arctan(omega^2 h / (g (j pi - e))) (a contraction by at most 1/pi)."""
+    j_pi = math.pi * np.arange(1, n_modes + 1, dtype=float)
+    ah = omega_rad_s ** 2 * depth_m / g_m_s2
+    e = np.arctan(ah / j_pi)
+    for _ in range(60):
+        e = np.arctan(ah / (j_pi - e))
+    return (j_pi - e) / depth_m
+
+
+def _cosh_overlap(a, b, depth_m: float):
+    """I(a, b) of eq. (W4): the integral of cosh a (z + h) cosh b (z + h) over -h < z < 0,
+    for complex a != b."""
+    h = depth_m
+    return (a * np.sinh(a * h) * np.cosh(b * h) - b * np.cosh(a * h) * np.sinh(b * h)) / (a * a - b * b)
+
+
+def full_second_stroke_m(height_m: float, period_s: float, depth_m: float, n_modes: int = 200,
+                         g_m_s2: float = 9.81) -> tuple[float, float]:
+    """Eqs. (W1)-(W4): the paddle's second-harmonic displacement that leaves no free
+    second harmonic, as the coefficients (a, b) of a sin(2 omega t) + b cos(2 omega t)
+    beside xi_1 = (S/2) sin(omega t), with n_modes evanescent modes of the first-order
+    solution (the sum converges as 1 / n_modes: 200 modes are within 0.05 % at kh = 0.7).
+    a tends to (M1) as kh -> 0; b, the part out of phase, is under 1 % of a below kh = 0.7
+    and 12 % at kh = 1."""
+    h, g = depth_m, g_m_s2
+    omega = 2.0 * math.pi / period_s
+    k_m = np.concatenate([[linear_wavenumber(period_s, h, g)],
+                          1j * evanescent_wavenumbers_1_m(omega, h, n_modes, g)]).astype(complex)
+    k2 = linear_wavenumber(period_s / 2.0, h, g)
+    xi_1 = 0.5j * height_m / float(biesel_piston_ratio(k_m[0].real, h))
+    norm = h / 2.0 + np.sinh(2.0 * k_m * h) / (4.0 * k_m)
+    c = -omega * xi_1 * np.sinh(k_m * h) / (k_m ** 2 * norm)                        # (W1)
+    km, kn = np.meshgrid(k_m, k_m, indexing="ij")
+    cc = np.outer(c * np.cosh(k_m * h), c * np.cosh(k_m * h))
+    forcing = 1j * omega * cc * (1.5 * omega ** 4 / g ** 2 - km * kn - 0.25 * (km ** 2 + kn ** 2))   # (W2)
+    k_mn = km + kn
+    amp = forcing / (g * k_mn * np.sinh(k_mn * h) - 4.0 * omega ** 2 * np.cosh(k_mn * h))
+    paddle = 0.5 * xi_1 * np.sum(k_m ** 2 * c * _cosh_overlap(k_m, k2, h))           # (W3)
+    forced = np.sum(1j * k_mn * amp * _cosh_overlap(k_mn, k2, h))
+    xi_2 = (paddle - forced) * k2 / (2j * omega * math.sinh(k2 * h))                 # (W4)
+    return float(xi_2.imag), float(xi_2.real)
+
+
 def stokes_bound_second_m(height_m: float, k_1_m: float, depth_m: float) -> float:
     """Eq. (S2): the amplitude of the second-order Stokes wave's bound second harmonic."""
     kh = k_1_m * depth_m
@@ -393,14 +466,15 @@ def breaking_warning(height_m: float, depth_m: float, wavelength_m: float | None
     return None
 
 
-def madsen_warning(height_m: float, wavelength_m: float, depth_m: float) -> str | None:
-    """A message when the second-order correction (M1) is used beyond its range, else None."""
+def second_order_warning(height_m: float, wavelength_m: float, depth_m: float) -> str | None:
+    """A message when order = 2 is asked for beyond the second-order Stokes wave's range
+    (an Ursell number H L^2 / h^3 above 8 pi^2 / 3, Madsen 1971), else None."""
     ursell = height_m * wavelength_m ** 2 / depth_m ** 3
-    if ursell < MADSEN_URSELL_LIMIT:
+    if ursell < SECOND_ORDER_URSELL_LIMIT:
         return None
-    return (f"order = 2: the Ursell number H L^2/h^3 = {ursell:.1f} is above Madsen's limit "
-            f"{MADSEN_URSELL_LIMIT:.1f}; the second-order correction does not hold for this wave "
-            f"(a cnoidal wave is the better model)")
+    return (f"order = 2: the Ursell number H L^2/h^3 = {ursell:.1f} is above the second-order "
+            f"limit {SECOND_ORDER_URSELL_LIMIT:.1f}; the second-order correction does not hold for "
+            f"this wave (a cnoidal wave is the better model)")
 
 
 # ----------------------------------------------------------------- paddle motions
@@ -572,9 +646,10 @@ def cnoidal_paddle(height_m: float, period_s: float, depth_m: float,
 
 @dataclass
 class RegularMotion:
-    """Regular waves: xi = (S/2) r(t) sin(omega t) + X2 r(t)^2 sin(2 omega t), r a
-    half-cosine ramp from 0 to 1 over `ramp_s` (analytic, so it does not depend on the
-    run's length); X2 of eq. (M1) for order 2, else 0. bound_m: the amplitude of the bound
+    """Regular waves: xi = (S/2) r(t) sin(omega t) + r(t)^2 (a sin(2 omega t) +
+    b cos(2 omega t)), r a half-cosine ramp from 0 to 1 over `ramp_s` (analytic, so it
+    does not depend on the run's length); a = second_m and b = second_cos_m of eq. (W4),
+    or a of eq. (M1) and b = 0, for order 2, else 0. bound_m: the amplitude of the bound
     second harmonic the paddle's wave carries (eq. S2; 0 for order 1)."""
     stroke_m: float
     omega_rad_s: float
@@ -583,6 +658,7 @@ class RegularMotion:
     warning: str | None = None
     second_m: float = 0.0
     bound_m: float = 0.0
+    second_cos_m: float = 0.0
 
     def _ramp(self, t):
         if self.ramp_s <= 0 or t >= self.ramp_s:
@@ -594,7 +670,15 @@ class RegularMotion:
         t = max(t_s, 0.0)
         r, _ = self._ramp(t)
         w = self.omega_rad_s
-        return 0.5 * self.stroke_m * r * math.sin(w * t) + self.second_m * r * r * math.sin(2.0 * w * t)
+        return 0.5 * self.stroke_m * r * math.sin(w * t) + r * r * self._second(w * t)
+
+    def _second(self, phase: float) -> float:
+        """a sin(2 phase) + b cos(2 phase)."""
+        return self.second_m * math.sin(2.0 * phase) + self.second_cos_m * math.cos(2.0 * phase)
+
+    def _second_rate(self, phase: float) -> float:
+        """d/d(phase) of a sin(2 phase) + b cos(2 phase)."""
+        return 2.0 * (self.second_m * math.cos(2.0 * phase) - self.second_cos_m * math.sin(2.0 * phase))
 
     def _first_velocity(self, t_s: float, r: float, dr: float) -> float:
         """d/dt of the first-order part (S/2) r(t) sin(omega t)."""
@@ -606,13 +690,13 @@ class RegularMotion:
             return 0.0
         r, dr = self._ramp(t_s)
         w = self.omega_rad_s
-        second = self.second_m * r * (2.0 * dr * math.sin(2.0 * w * t_s) + 2.0 * r * w * math.cos(2.0 * w * t_s))
+        second = r * (2.0 * dr * self._second(w * t_s) + r * w * self._second_rate(w * t_s))
         return self._first_velocity(t_s, r, dr) + second
 
     @property
     def max_speed_m_s(self) -> float:
         ramp = math.pi / self.omega_rad_s / self.ramp_s if self.ramp_s > 0 else 0.0
-        return (0.5 * self.stroke_m + 2.0 * abs(self.second_m)) * self.omega_rad_s * (1.0 + ramp)
+        return (0.5 * self.stroke_m + 2.0 * math.hypot(self.second_m, self.second_cos_m)) * self.omega_rad_s * (1.0 + ramp)
 
     def face_elevation(self, depth_m: float, g_m_s2: float = 9.81):
         """eta_0(t) of eq. (A1): the progressive wave at the face, H/2 cos(omega t) (the
@@ -630,19 +714,26 @@ class RegularMotion:
 
 
 def regular_paddle(height_m: float, period_s: float, depth_m: float, ramp_periods: float = 2.0,
-                   g_m_s2: float = 9.81, order: int = 1) -> RegularMotion:
+                   g_m_s2: float = 9.81, order: int = 1, second_order_theory: str = "full") -> RegularMotion:
     """Regular waves of height H and period T: the stroke S from Biesel's transfer
-    function, a half-cosine ramp over `ramp_periods` periods; order 2 adds Madsen's
-    second-harmonic motion (M1), with a warning beyond its range."""
+    function, a half-cosine ramp over `ramp_periods` periods; order 2 adds the
+    second-harmonic motion of the full theory (W4; second_order_theory "full") or of
+    Madsen's long-wave one (M1; "long_wave"), with a warning beyond the second-order
+    Stokes wave's range."""
     k = linear_wavenumber(period_s, depth_m, g_m_s2)
     wavelength = 2.0 * math.pi / k
     stroke = height_m / biesel_piston_ratio(k, depth_m)
-    second = madsen_second_stroke_m(height_m, k, depth_m) if order == 2 else 0.0
+    second, second_cos = 0.0, 0.0
+    if order == 2 and second_order_theory == "full":
+        second, second_cos = full_second_stroke_m(height_m, period_s, depth_m, g_m_s2=g_m_s2)
+    elif order == 2:
+        second = madsen_second_stroke_m(height_m, k, depth_m)
     bound = stokes_bound_second_m(height_m, k, depth_m) if order == 2 else 0.0
     warnings = [breaking_warning(height_m, depth_m, wavelength),
-                madsen_warning(height_m, wavelength, depth_m) if order == 2 else None]
+                second_order_warning(height_m, wavelength, depth_m) if order == 2 else None]
     text = (f"regular waves H = {height_m:g} m, T = {period_s:g} s in h = {depth_m:g} m "
             f"(L = {wavelength:.3f} m, stroke {stroke:.4f} m")
-    text += f"; second order: {second * 1e3:+.2f} mm at 2 omega)" if order == 2 else ")"
+    text += (f"; second order ({second_order_theory.replace('_', '-')} theory): "
+             f"{math.hypot(second, second_cos) * 1e3:.2f} mm at 2 omega)") if order == 2 else ")"
     return RegularMotion(stroke, 2.0 * math.pi / period_s, ramp_periods * period_s, text,
-                         "; ".join(w for w in warnings if w) or None, second, bound)
+                         "; ".join(w for w in warnings if w) or None, second, bound, second_cos)

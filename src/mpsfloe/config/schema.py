@@ -310,8 +310,10 @@ class WavemakerCfg(Strict):
     "long_wave" (Goring's law, the velocity uniform over the depth), "linear" (every
     frequency of the target through the piston transfer function of its own kh; waves.py
     eq. L1) or "auto" (solitary: long_wave; cnoidal: long_wave below kh = 0.5, else linear).
-    order (regular waves): 1 (linear) or 2 (Madsen's second-order correction, waves.py
-    eq. M1, so that no free second harmonic travels down the tank). target_x_m: height_m
+    order (regular waves): 1 (linear) or 2 (a second-order correction, so that no free
+    second harmonic travels down the tank), by second_order_theory "full" (the
+    second-order problem with the evanescent modes, Schaffer 1996; waves.py eq. W4) or
+    "long_wave" (Madsen 1971, eq. M1, which falls short beyond kh ~ 0.5). target_x_m: height_m
     is asked for there, not at the paddle; the paddle is driven for paddle_height_m, which
     a run finds before it starts (mpsfloe.wave_target) by target_method "calibration"
     (short runs of the case, at most calibration_runs, until the height at target_x_m is
@@ -331,6 +333,7 @@ class WavemakerCfg(Strict):
     ramp_periods: Annotated[float, Field(strict=True, ge=0)] = 2.0
     theory: Literal["auto", "long_wave", "linear"] = "auto"
     order: Literal[1, 2] = 1
+    second_order_theory: Literal["full", "long_wave"] = "full"
     target_x_m: Finite | None = None
     target_method: Literal["calibration", "shoaling"] = "calibration"
     calibration_runs: Annotated[int, Field(strict=True, ge=1, le=10)] = 3
