@@ -850,6 +850,27 @@ def test_flume_second_harmonic_of_a_synthetic_record(tmp_path):
         flume_second_harmonic(tmp_path, periods=5, start_s=5.0)
 
 
+def test_second_harmonic_split_standard_error_is_the_scatter():
+    """validation.second_harmonic_split's standard error of |F|: over 2,000 draws of a
+    complex noise of 1 mm rms added to a bound and a free second harmonic at six gauges,
+    the scatter of the fitted |F| is the mean standard error the fit reports, within 10 %."""
+    from mpsfloe.validation import second_harmonic_split
+    h, T = 0.2, 1.4
+    k, k2 = waves.linear_wavenumber(T, h), waves.linear_wavenumber(T / 2, h)
+    x = np.arange(0.5, 1.6, 0.2)
+    z1 = 0.025 * np.exp(-0.2 * x - 1j * k * x)
+    z2 = 3.0 * z1 ** 2 + 0.002 * np.exp(-1j * k2 * x)
+    rng = np.random.default_rng(3)
+    free, se = [], []
+    for _ in range(2000):
+        noise = 1e-3 * (rng.standard_normal(x.size) + 1j * rng.standard_normal(x.size)) / math.sqrt(2)
+        fit = second_harmonic_split(x, z1, z2 + noise, k2)
+        free.append(abs(fit["free_m"]))
+        se.append(fit["free_standard_error_m"])
+    assert np.mean(free) == pytest.approx(0.002, rel=0.05)
+    assert np.std(free) == pytest.approx(np.mean(se), rel=0.1)
+
+
 def test_solitary_fit_of_a_synthetic_record(tmp_path):
     """validation.solitary_fit on gauge records made by hand: a solitary wave of H/h = 0.1
     on 0.4 m, 0.9 H high at every gauge, passing at 0.97 of theory's celerity, on a level

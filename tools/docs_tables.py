@@ -133,7 +133,8 @@ def second_order_rows(waves: dict) -> list[tuple[str, str, str]]:
             rows.append((f"second-order paddle ({name}), free second harmonic, {label}, "
                          f"d = {100 * two['spacing_m']:g} cm",
                          "at most 10 % of the first-order paddle's; bound part = Stokes's B2",
-                         f"{two['free_height_rel']:.3f} H against {one['free_height_rel']:.3f} H with order 1 "
+                         f"{two['free_height_rel']:.3f} +- {two.get('free_height_se_rel', float('nan')):.3f} H "
+                         f"against {one['free_height_rel']:.3f} H with order 1 "
                          f"({100 * two['free_height_rel'] / one['free_height_rel']:.0f} %; theory's first-order value "
                          f"{one['free_first_order_theory_rel']:.3f} H; gauge noise {two['residual_rel']:.3f} H); "
                          f"bound {two['bound_over_stokes']:.2f} of Stokes's"))
@@ -346,15 +347,17 @@ def second_order_table(res: dict) -> str:
     spacing_cm = 100 * next(iter(next(iter(waves.values())).values()))["spacing_m"]
     lines = [f"Regular waves in the wave_flume (h = 0.2 m, d = {spacing_cm:g} cm, H a third of Miche's limit): "
              "the second harmonic at the gauges the free harmonic has reached, split into its bound part (against the "
-             "second-order Stokes wave's) and its free part (against the free harmonic a first-order paddle "
-             "makes in theory, the full second-order theory's, waves.py eq. W4); the fit's rms residual is the gauges' noise at 2 omega:", "",
+             "second-order Stokes wave's) and its free part (+- its standard error; against the free harmonic a "
+             "first-order paddle makes in theory, the full second-order theory's, waves.py eq. W4); the fit's rms "
+             "residual is the gauges' noise at 2 omega:", "",
              "| wave | paddle | window | gauges | bound / Stokes | free harmonic | first-order theory's free "
              "harmonic | residual |", "|---|---|---|---|---|---|---|---|"]
     for label, runs in waves.items():
         for name, r in runs.items():
+            se = f" +- {r['free_height_se_rel']:.3f}" if "free_height_se_rel" in r else ""
             lines.append(f"| {label} | {name} | {r['window_s'][0]:g}-{r['window_s'][1]:g} s | "
                          f"{len(r['x_m'])} ({r['x_m'][0]:g}-{r['x_m'][-1]:g} m) | {r['bound_over_stokes']:.2f} | "
-                         f"**{r['free_height_rel']:.3f} H** | {r['free_first_order_theory_rel']:.3f} H | "
+                         f"**{r['free_height_rel']:.3f}{se} H** | {r['free_first_order_theory_rel']:.3f} H | "
                          f"{r['residual_rel']:.3f} H |")
     return "\n".join(lines) + "\n"
 

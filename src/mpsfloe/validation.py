@@ -926,13 +926,19 @@ def second_harmonic_split(x_m: np.ndarray, z1: np.ndarray, z2: np.ndarray, k_fre
     (b = B2 / a^2 for a Stokes wave a cos theta + B2 cos 2 theta); the free one travels on
     its own, k2 from omega2^2 = g k2 tanh(k2 h) at 2 omega, undamped over the gauges. The
     free part's wavelength must differ from the bound's by enough over the gauges' span
-    for the two to separate; the fit's rms residual says how well two waves describe Z2."""
+    for the two to separate; the fit's rms residual says how well two waves describe Z2,
+    and the free amplitude's standard error (the residual's variance over N - 2 degrees
+    of freedom through (A^H A)^-1, shared between the two real components of F) how well
+    |F| is known from N gauges with that noise."""
     x = np.asarray(x_m, float)
     a = np.column_stack([np.asarray(z1) ** 2, np.exp(-1j * k_free_1_m * x)])
     (b, free), *_ = np.linalg.lstsq(a, np.asarray(z2), rcond=None)
     residual = np.asarray(z2) - a @ np.array([b, free])
+    variance = float(np.sum(np.abs(residual) ** 2)) / max(len(x) - 2, 1)
+    covariance = variance * np.linalg.inv(a.conj().T @ a)
     return {"bound_coefficient_1_m": complex(b), "free_m": complex(free),
-            "residual_rms_m": float(np.sqrt(np.mean(np.abs(residual) ** 2)))}
+            "residual_rms_m": float(np.sqrt(np.mean(np.abs(residual) ** 2))),
+            "free_standard_error_m": float(np.sqrt(covariance[1, 1].real / 2.0))}
 
 
 def run_flume_second_harmonic(run_dir: Path, order: int, start_s: float, periods: int, end_time_s: float = 11.0,
@@ -994,6 +1000,7 @@ def flume_second_harmonic(run_dir: Path, periods: int = 5, start_s: float = 3.0)
             "first_height_rel": [2.0 * abs(z) / H for z in z1], "second_height_rel": [2.0 * abs(z) / H for z in z2],
             "bound_over_stokes": abs(fit["bound_coefficient_1_m"]) / (stokes_m / (H / 2.0) ** 2),
             "free_height_rel": 2.0 * abs(fit["free_m"]) / H,
+            "free_height_se_rel": 2.0 * fit["free_standard_error_m"] / H,
             "free_first_order_theory_rel": 2.0 * free_first_order / H,
             "stokes_bound_rel": 2.0 * stokes_m / H,
             "residual_rel": 2.0 * fit["residual_rms_m"] / H}
