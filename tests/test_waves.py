@@ -285,7 +285,8 @@ def test_two_gauge_separation_recovers_incident_and_reflected_amplitudes():
     assert a_i == pytest.approx(0.02, abs=2e-5) and a_r == pytest.approx(0.006, abs=2e-5)
 
 
-def test_paddle_reflection_of_a_regular_wave_from_a_synthetic_record(tmp_path):
+@pytest.mark.parametrize("decay_1_m", [0.0, 0.45])
+def test_paddle_reflection_of_a_regular_wave_from_a_synthetic_record(tmp_path, decay_1_m):
     """validation.regular_reflection on a record made by hand: the paddle's wave G (2 cm)
     alone until the wall's reflection R (1.5 cm) is back at the gauges, then R and, once
     it has been to the paddle and back, G plus 0.3 R at an arbitrary phase going to the
@@ -293,7 +294,10 @@ def test_paddle_reflection_of_a_regular_wave_from_a_synthetic_record(tmp_path):
     gauge with it. K_p comes back as 0.3 (the drift taken out; without that correction
     the same record reads 0.27), with no scatter; a standing wave by the wall whose
     height grows by 1 % a second has the envelope's mean, trend and spread of that
-    growth over the last 20 periods."""
+    growth over the last 20 periods. With both waves decaying at 0.45 /m along their
+    way (the scheme's damping at this kh) the undamped split reads K_p 0.312 (a leak of
+    about alpha dl / 2 = 0.07 of R into I, whose share of K_p depends on the phases);
+    the decay is read from the clean span to 1e-3, and the split with it gives 0.3."""
     import json
     from mpsfloe.validation import regular_reflection
     from mpsfloe.wave_target import group_velocity_m_s
@@ -317,7 +321,8 @@ def test_paddle_reflection_of_a_regular_wave_from_a_synthetic_record(tmp_path):
             eta[name] = 0.03 * (1.0 + 0.01 * t) * np.cos(omega * t)
         else:
             dx = x - gauges["A"]
-            eta[name] = np.real((inc * np.exp(-1j * k * dx) + ref * np.exp(1j * k * dx)) * np.exp(1j * omega * t))
+            kappa = k - 1j * decay_1_m
+            eta[name] = np.real((inc * np.exp(-1j * kappa * dx) + ref * np.exp(1j * kappa * dx)) * np.exp(1j * omega * t))
     for i, ti in enumerate(t):
         rows += [f"{ti:.2f},{n},{x},,{eta[n][i]:.9f},,," for n, x in gauges.items()]
     (tmp_path / "gauges.csv").write_text("\n".join(rows) + "\n")
@@ -327,10 +332,15 @@ def test_paddle_reflection_of_a_regular_wave_from_a_synthetic_record(tmp_path):
         "wavemaker": {"period_s": T, "depth_m": h, "x_m": xp, "ramp_periods": 2.0},
         "domain": {"x_max_m": x_wall}, "fluid": {"gravity_m_s2": 9.81}}))
     res = regular_reflection(tmp_path)
-    assert res["generated_m"] == pytest.approx(0.02, rel=1e-3)
+    undamped = decay_1_m == 0      # the headline split leaves the decay out
+    assert res["generated_m"] == pytest.approx(0.02, rel=1e-3 if undamped else 0.1)
     assert res["paddle_drift_m"] < -0.02
-    assert res["paddle_reflection"] == pytest.approx(0.3, abs=2e-3)
+    assert res["paddle_reflection"] == pytest.approx(0.3, abs=2e-3 if undamped else 0.02)
     assert res["paddle_reflection_se"] == pytest.approx(0.0, abs=1e-3)
+    assert res["decay_1_m"] == pytest.approx(decay_1_m, abs=1e-3)
+    assert res["paddle_reflection_decay_split"] == pytest.approx(0.3, abs=2e-3)
+    if decay_1_m > 0:
+        assert abs(res["paddle_reflection"] - 0.3) > 0.01       # the undamped split: 0.312 at this phase
     # the last 20 periods, 10-30 s: heights 0.06 (1 + 0.01 t) at the periods' centres
     mid = 0.06 * (1.0 + 0.01 * 20.0)
     assert np.mean(res["envelope_m"]) == pytest.approx(mid, rel=1e-3)

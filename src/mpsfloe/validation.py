@@ -783,9 +783,14 @@ def regular_reflection(run_dir: Path, pair=("A", "B"), window_periods: int = 2,
 
         K_p = |<I_w - G_w>| / |<R_w>|                                       (K1)
 
-    with its standard error from the windows' scatter. Linear superposition; what the
-    scheme's damping takes of the re-reflected wave on its way gauge - paddle - gauge is
-    not put back, so K_p reads low by that share. The standing-wave envelope: the
+    with its standard error from the windows' scatter. Linear superposition, undamped
+    waves. The scheme damps both waves on their way, and a decay alpha the split leaves
+    out leaks about alpha dl / 2 of each wave into the other; as a check, the pair's own
+    decay is read from the clean span (only the paddle's wave at both gauges, the whole
+    periods before the reflection reaches the second: alpha = ln(|Z1| / |Z2|) / dl) and
+    K_p given again from a split with it (waves.incident_reflected_complex's
+    decay_1_m). What the damping takes of the re-reflected wave on its way gauge -
+    paddle - gauge is not put back, so K_p reads low by that share. The standing-wave envelope: the
     first-harmonic height at `envelope_gauge` (by the wall), period by period over the
     last `envelope_periods` periods, its spread (max - min over the mean) and its trend
     (a straight line's change over those periods, over the mean)."""
@@ -807,25 +812,41 @@ def regular_reflection(run_dir: Path, pair=("A", "B"), window_periods: int = 2,
     steady_from = back_at + 2.0 * (x1 - w["x_m"]) / cg + window_periods * period
     paddle = read_csv(run_dir / "paddle.csv")
     lag = (x1 - w["x_m"]) / cg
-    windows = []
-    for t0 in np.arange(0.0, t[-1] - window_periods * period + 1e-9, period):
-        sel = (t >= t0 - 1e-9) & (t <= t0 + window_periods * period + 1e-9)
-        at_paddle = (paddle["time_s"] >= t0 - lag) & (paddle["time_s"] <= t0 + window_periods * period - lag)
-        windows.append((t0, *waves.incident_reflected_complex(t[sel], e1[sel], e2[sel], period, x2 - x1, depth),
-                        float(np.mean(paddle["displacement_m"][at_paddle]))))
-    clean = [(i, xi) for t0, i, _, xi in windows if t0 >= clean_from and t0 + window_periods * period <= back_at]
-    late = [(i, r, xi) for t0, i, r, xi in windows if t0 >= steady_from]
-    if not clean or len(late) < 2:
-        raise ValueError(f"regular_reflection: no clean window at {pair[0]} (the ramp ends at {clean_from:.2f} s, "
-                         f"the reflection is back at {back_at:.2f} s) or under two windows after "
-                         f"{steady_from:.2f} s: lengthen the tank or the run")
-    generated = complex(np.mean([i for i, _ in clean]))
-    k = waves.linear_wavenumber(period, depth, case["fluid"]["gravity_m_s2"])
-    drift = np.array([x[2] for x in late]) - np.mean([xi for _, xi in clean])
-    inc, ref = np.array([x[0] for x in late]), np.array([x[1] for x in late])
-    sent_again = inc - generated * np.exp(1j * k * drift)
-    ts, es, _ = series[envelope_gauge]
     omega = 2.0 * math.pi / period
+    back_at_second = (2.0 * x_wall - w["x_m"] - x2) / cg       # the reflection reaches the second gauge first
+    whole = math.floor((back_at_second - clean_from) / period + 1e-9) * period
+    if whole < period:
+        raise ValueError(f"regular_reflection: no clean period at {pair[1]} (the ramp ends at {clean_from:.2f} s, "
+                         f"the reflection is back at {back_at_second:.2f} s): lengthen the tank")
+    clean_span = (t >= clean_from - 1e-9) & (t <= clean_from + whole + 1e-9)
+    first = t[clean_span][0]
+    clean_span &= t <= first + math.floor((t[clean_span][-1] - first) / period + 1e-9) * period + 1e-9
+    z_clean = [abs(waves.complex_amplitude(t[clean_span], e[clean_span], omega)) for e in (e1, e2)]
+    decay = math.log(z_clean[0] / z_clean[1]) / (x2 - x1)
+
+    def sent_again_share(decay_1_m: float):
+        windows = []
+        for t0 in np.arange(0.0, t[-1] - window_periods * period + 1e-9, period):
+            sel = (t >= t0 - 1e-9) & (t <= t0 + window_periods * period + 1e-9)
+            at_paddle = (paddle["time_s"] >= t0 - lag) & (paddle["time_s"] <= t0 + window_periods * period - lag)
+            windows.append((t0, *waves.incident_reflected_complex(t[sel], e1[sel], e2[sel], period, x2 - x1, depth,
+                                                                  decay_1_m=decay_1_m),
+                            float(np.mean(paddle["displacement_m"][at_paddle]))))
+        clean = [(i, xi) for t0, i, _, xi in windows if t0 >= clean_from and t0 + window_periods * period <= back_at]
+        late = [(i, r, xi) for t0, i, r, xi in windows if t0 >= steady_from]
+        if not clean or len(late) < 2:
+            raise ValueError(f"regular_reflection: no clean window at {pair[0]} (the ramp ends at {clean_from:.2f} s, "
+                             f"the reflection is back at {back_at:.2f} s) or under two windows after "
+                             f"{steady_from:.2f} s: lengthen the tank or the run")
+        generated = complex(np.mean([i for i, _ in clean]))
+        k = waves.linear_wavenumber(period, depth, case["fluid"]["gravity_m_s2"])
+        drift = np.array([x[2] for x in late]) - np.mean([xi for _, xi in clean])
+        inc, ref = np.array([x[0] for x in late]), np.array([x[1] for x in late])
+        return windows, generated, drift, inc, ref, inc - generated * np.exp(1j * k * drift)
+
+    windows, generated, drift, inc, ref, sent_again = sent_again_share(0.0)
+    damped = sent_again_share(decay)
+    ts, es, _ = series[envelope_gauge]
     env = []
     for t0 in np.arange(ts[-1] - envelope_periods * period, ts[-1] - period + 1e-9, period):
         sel = (ts >= t0 - 1e-9) & (ts <= t0 + period + 1e-9)
@@ -839,6 +860,8 @@ def regular_reflection(run_dir: Path, pair=("A", "B"), window_periods: int = 2,
             "paddle_drift_m": float(drift.mean()),
             "paddle_reflection": float(abs(sent_again.mean()) / abs(ref.mean())),
             "paddle_reflection_se": float(np.std(sent_again) / math.sqrt(sent_again.size) / abs(ref.mean())),
+            "decay_1_m": decay,
+            "paddle_reflection_decay_split": float(abs(damped[5].mean()) / abs(damped[4].mean())),
             "incident_change": float(abs(inc.mean()) / abs(generated) - 1.0),
             "wall_reflection": float(abs(ref.mean()) / abs(inc.mean())),
             "envelope_m": env.tolist(), "envelope_spread": float((env.max() - env.min()) / env.mean()),

@@ -422,22 +422,25 @@ def complex_amplitude(t_s: np.ndarray, eta_m: np.ndarray, omega_rad_s: float) ->
 
 
 def incident_reflected_complex(t_s: np.ndarray, eta1_m: np.ndarray, eta2_m: np.ndarray, period_s: float,
-                               separation_m: float, depth_m: float, g_m_s2: float = 9.81) -> tuple[complex, complex]:
+                               separation_m: float, depth_m: float, g_m_s2: float = 9.81,
+                               decay_1_m: float = 0.0) -> tuple[complex, complex]:
     """Complex amplitudes (I, R) at the first gauge of a regular wave from two gauges
     separation_m apart along its direction (the second further from the paddle), by the
     two-gauge method of Goda & Suzuki (1976): with Z_j the complex amplitude of gauge j at
     omega over the whole periods of the record (phase from t = 0, so windows of one record
-    compare), eta = Re[(I e^(-ikx) + R e^(ikx)) e^(i omega t)] gives
-    I = (Z1 e^(ik dl) - Z2) / (2 i sin(k dl)) and R = Z1 - I (x from gauge 1). Needs k dl
-    away from multiples of pi."""
+    compare), eta = Re[(I e^(-i kappa x) + R e^(i kappa x)) e^(i omega t)] gives
+    I = (Z1 e^(i kappa dl) - Z2) / (2 i sin(kappa dl)) and R = Z1 - I (x from gauge 1),
+    kappa = k - i decay_1_m: each wave decays at decay_1_m along its own direction
+    (0: Goda & Suzuki's undamped waves; a damping the split leaves out leaks about
+    decay dl / 2 of each wave into the other). Needs k dl away from multiples of pi."""
     t = np.asarray(t_s, dtype=float)
     omega = 2.0 * math.pi / period_s
     whole = t <= t[0] + math.floor((t[-1] - t[0]) / period_s + 1e-9) * period_s
     t = t[whole]
     z1 = complex_amplitude(t, np.asarray(eta1_m, float)[whole], omega)
     z2 = complex_amplitude(t, np.asarray(eta2_m, float)[whole], omega)
-    kdl = linear_wavenumber(period_s, depth_m, g_m_s2) * separation_m
-    incident = (z1 * np.exp(1j * kdl) - z2) / (2j * math.sin(kdl))
+    kdl = (linear_wavenumber(period_s, depth_m, g_m_s2) - 1j * decay_1_m) * separation_m
+    incident = (z1 * np.exp(1j * kdl) - z2) / (2j * np.sin(kdl))
     return complex(incident), complex(z1 - incident)
 
 
