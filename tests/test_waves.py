@@ -300,10 +300,9 @@ def test_paddle_reflection_of_a_regular_wave_from_a_synthetic_record(tmp_path, d
     the decay is read from the clean span to 1e-3, and the split with it gives 0.3."""
     import json
     from mpsfloe.validation import regular_reflection
-    from mpsfloe.wave_target import group_velocity_m_s
     T, h, xp, x_wall = 1.0, 0.2, 0.3, 3.5
     k, omega = waves.linear_wavenumber(T, h), 2 * math.pi / T
-    cg = group_velocity_m_s(T, h)
+    cg = waves.group_velocity_m_s(T, h)
     gauges = {"A": 1.0, "B": 1.3031, "W": 3.45}
     t = np.arange(0.0, 30.0 + 1e-9, 0.01)
     back = (2 * x_wall - xp - gauges["A"]) / cg

@@ -133,7 +133,7 @@ def second_order_rows(waves: dict) -> list[tuple[str, str, str]]:
             rows.append((f"second-order paddle ({name}), free second harmonic, {label}, "
                          f"d = {100 * two['spacing_m']:g} cm",
                          "at most 10 % of the first-order paddle's; bound part = Stokes's B2",
-                         f"{two['free_height_rel']:.3f} +- {two.get('free_height_se_rel', float('nan')):.3f} H "
+                         f"{two['free_height_rel']:.3f} +- {two['free_height_se_rel']:.3f} H "
                          f"against {one['free_height_rel']:.3f} H with order 1 "
                          f"({100 * two['free_height_rel'] / one['free_height_rel']:.0f} %; theory's first-order value "
                          f"{one['free_first_order_theory_rel']:.3f} H; gauge noise {two['residual_rel']:.3f} H); "
@@ -339,8 +339,8 @@ def flume_table(res: dict) -> str:
 
 
 def second_order_table(res: dict) -> str:
-    """The free and bound second harmonics with the paddle of order 1 and 2
-    (validation.run_flume_second_harmonic, flume_second_harmonic)."""
+    """The free and bound second harmonics with each paddle of validation's
+    SECOND_ORDER_PADDLES (run_flume_second_harmonic, flume_second_harmonic)."""
     waves = res.get("second_order")
     if not waves:
         return "(not measured yet: run `mpsfloe validate --only second_order`)\n"
@@ -354,10 +354,9 @@ def second_order_table(res: dict) -> str:
              "harmonic | residual |", "|---|---|---|---|---|---|---|---|"]
     for label, runs in waves.items():
         for name, r in runs.items():
-            se = f" +- {r['free_height_se_rel']:.3f}" if "free_height_se_rel" in r else ""
             lines.append(f"| {label} | {name} | {r['window_s'][0]:g}-{r['window_s'][1]:g} s | "
                          f"{len(r['x_m'])} ({r['x_m'][0]:g}-{r['x_m'][-1]:g} m) | {r['bound_over_stokes']:.2f} | "
-                         f"**{r['free_height_rel']:.3f}{se} H** | {r['free_first_order_theory_rel']:.3f} H | "
+                         f"**{r['free_height_rel']:.3f} +- {r['free_height_se_rel']:.3f} H** | {r['free_first_order_theory_rel']:.3f} H | "
                          f"{r['residual_rel']:.3f} H |")
     return "\n".join(lines) + "\n"
 

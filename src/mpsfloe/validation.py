@@ -794,7 +794,6 @@ def regular_reflection(run_dir: Path, pair=("A", "B"), window_periods: int = 2,
     first-harmonic height at `envelope_gauge` (by the wall), period by period over the
     last `envelope_periods` periods, its spread (max - min over the mean) and its trend
     (a straight line's change over those periods, over the mean)."""
-    from mpsfloe.wave_target import group_velocity_m_s
     run_dir = Path(run_dir)
     case = json.loads((run_dir / "case.json").read_text())
     w = case["wavemaker"]
@@ -805,7 +804,7 @@ def regular_reflection(run_dir: Path, pair=("A", "B"), window_periods: int = 2,
         sel = g["gauge"] == name
         series[name] = (g["time_s"][sel], g["eta_m"][sel], float(g["x_m"][sel][0]))
     (t, e1, x1), (_, e2, x2) = series[pair[0]], series[pair[1]]
-    cg = group_velocity_m_s(period, depth, case["fluid"]["gravity_m_s2"])
+    cg = waves.group_velocity_m_s(period, depth, case["fluid"]["gravity_m_s2"])
     x_wall = case["domain"]["x_max_m"]
     clean_from = w["ramp_periods"] * period + (x2 - w["x_m"]) / cg
     back_at = (2.0 * x_wall - w["x_m"] - x1) / cg
@@ -814,14 +813,13 @@ def regular_reflection(run_dir: Path, pair=("A", "B"), window_periods: int = 2,
     lag = (x1 - w["x_m"]) / cg
     omega = 2.0 * math.pi / period
     back_at_second = (2.0 * x_wall - w["x_m"] - x2) / cg       # the reflection reaches the second gauge first
-    whole = math.floor((back_at_second - clean_from) / period + 1e-9) * period
-    if whole < period:
+    span = (t >= clean_from - 1e-9) & (t <= back_at_second + 1e-9)
+    periods = math.floor((t[span][-1] - t[span][0]) / period + 1e-9) if span.any() else 0
+    if periods < 1:
         raise ValueError(f"regular_reflection: no clean period at {pair[1]} (the ramp ends at {clean_from:.2f} s, "
                          f"the reflection is back at {back_at_second:.2f} s): lengthen the tank")
-    clean_span = (t >= clean_from - 1e-9) & (t <= clean_from + whole + 1e-9)
-    first = t[clean_span][0]
-    clean_span &= t <= first + math.floor((t[clean_span][-1] - first) / period + 1e-9) * period + 1e-9
-    z_clean = [abs(waves.complex_amplitude(t[clean_span], e[clean_span], omega)) for e in (e1, e2)]
+    span &= t <= t[span][0] + periods * period + 1e-9                  # whole periods
+    z_clean = [abs(waves.complex_amplitude(t[span], e[span], omega)) for e in (e1, e2)]
     decay = math.log(z_clean[0] / z_clean[1]) / (x2 - x1)
 
     def sent_again_share(decay_1_m: float):
@@ -845,7 +843,7 @@ def regular_reflection(run_dir: Path, pair=("A", "B"), window_periods: int = 2,
         return windows, generated, drift, inc, ref, inc - generated * np.exp(1j * k * drift)
 
     windows, generated, drift, inc, ref, sent_again = sent_again_share(0.0)
-    damped = sent_again_share(decay)
+    *_, ref_decayed, sent_again_decayed = sent_again_share(decay)
     ts, es, _ = series[envelope_gauge]
     env = []
     for t0 in np.arange(ts[-1] - envelope_periods * period, ts[-1] - period + 1e-9, period):
@@ -861,7 +859,7 @@ def regular_reflection(run_dir: Path, pair=("A", "B"), window_periods: int = 2,
             "paddle_reflection": float(abs(sent_again.mean()) / abs(ref.mean())),
             "paddle_reflection_se": float(np.std(sent_again) / math.sqrt(sent_again.size) / abs(ref.mean())),
             "decay_1_m": decay,
-            "paddle_reflection_decay_split": float(abs(damped[5].mean()) / abs(damped[4].mean())),
+            "paddle_reflection_decay_split": float(abs(sent_again_decayed.mean()) / abs(ref_decayed.mean())),
             "incident_change": float(abs(inc.mean()) / abs(generated) - 1.0),
             "wall_reflection": float(abs(ref.mean()) / abs(inc.mean())),
             "envelope_m": env.tolist(), "envelope_spread": float((env.max() - env.min()) / env.mean()),

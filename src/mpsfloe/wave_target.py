@@ -66,20 +66,13 @@ def still_depth_m(fluid_pos_m: np.ndarray, x_m, spacing_m: float) -> np.ndarray:
     return np.where(np.abs(column - x) <= spacing_m, count * spacing_m, 0.0)
 
 
-def group_velocity_m_s(period_s: float, depth_m: float, g_m_s2: float = 9.81) -> float:
-    """c_g = (omega / k) (1 + 2kh / sinh 2kh) / 2 of linear waves."""
-    k = waves.linear_wavenumber(period_s, depth_m, g_m_s2)
-    kh2 = min(2.0 * k * depth_m, 700.0)
-    return 0.5 * (2.0 * math.pi / period_s / k) * (1.0 + kh2 / math.sinh(kh2))
-
-
 def shoaling_coefficient(depth_paddle_m: float, depth_target_m: float, period_s: float | None,
                          g_m_s2: float = 9.81) -> float:
     """K_s = H_t / H_p by linear shoaling: eq. (T1) at a period, Green's law (T2) without."""
     if period_s is None:
         return (depth_paddle_m / depth_target_m) ** 0.25
-    return math.sqrt(group_velocity_m_s(period_s, depth_paddle_m, g_m_s2)
-                     / group_velocity_m_s(period_s, depth_target_m, g_m_s2))
+    return math.sqrt(waves.group_velocity_m_s(period_s, depth_paddle_m, g_m_s2)
+                     / waves.group_velocity_m_s(period_s, depth_target_m, g_m_s2))
 
 
 def height_at(t_s: np.ndarray, eta_m: np.ndarray, period_s: float | None) -> float:
@@ -116,7 +109,7 @@ def _travel_time_s(fluid_pos_m, x0_m: float, x1_m: float, d: float, g: float, pe
     velocity for regular waves (the front of the train)."""
     x = np.arange(x0_m, x1_m, d)
     h = np.maximum(still_depth_m(fluid_pos_m, x, d), d)
-    speed = (np.array([group_velocity_m_s(period_s, hh, g) for hh in h]) if regular else np.sqrt(g * h))
+    speed = (np.array([waves.group_velocity_m_s(period_s, hh, g) for hh in h]) if regular else np.sqrt(g * h))
     return float(np.sum(d / speed))
 
 

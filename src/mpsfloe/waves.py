@@ -223,9 +223,10 @@ def linear_wavenumber(period_s: float, depth_m: float, g_m_s2: float = 9.81) -> 
 
 
 def group_velocity_m_s(period_s: float, depth_m: float, g_m_s2: float = 9.81) -> float:
-    """c_g = (omega / k) (1 + 2kh / sinh 2kh) / 2, linear theory."""
+    """c_g = (omega / k) (1 + 2kh / sinh 2kh) / 2, linear theory (2kh capped at 700,
+    where the second term is zero to round-off, against overflow)."""
     k = linear_wavenumber(period_s, depth_m, g_m_s2)
-    kh2 = 2.0 * k * depth_m
+    kh2 = min(2.0 * k * depth_m, 700.0)
     return math.pi / (period_s * k) * (1.0 + kh2 / math.sinh(kh2))
 
 
