@@ -50,6 +50,8 @@ def test_missing_section_is_named():
     (("fluid", "density_kg_m3"), 0.0, "fluid.density_kg_m3"),
     (("time", "end_time_s"), -1.0, "time.end_time_s"),
     (("mps", "gradient"), "fancy", "mps.gradient"),
+    (("mps", "space_potential_source"), "density", "mps.space_potential_source"),
+    (("particles", "arrangement"), "triangular", "particles.arrangement"),
 ])
 def test_ranges_checked(path, value, fragment):
     data = _dam_break_dict()

@@ -1,5 +1,6 @@
 """Geometry builders: wall and dummy rows, fluid removed from solids."""
 import numpy as np
+import pytest
 
 from mpsfloe.config import load_case
 from mpsfloe.geometry import build_geometry
@@ -92,3 +93,41 @@ def test_an_edge_between_lattice_faces_is_warned_about_with_where_it_goes():
     assert np.isclose(p.pos_m[p.kind == FLUID, 1].max() + 0.01, 0.44)
     case, _ = load_case("floe_at_rest", ["particles.spacing_m=0.02"])   # its tank's top, 0.45 m, is open
     assert not any(w.startswith("solids.0") for w in build_geometry(case).snapped)
+
+
+def test_hexagonal_arrangement_is_at_n0_off_the_walls_and_its_level_is_reported():
+    """particles.arrangement = "hexagonal": the spacing a puts an interior particle's
+    number density at the square lattice's n0 (to round-off; a = 1.072 d at 2.1 d),
+    every fluid particle of the hydrostatic tank stands at least 0.95 d from every wall
+    or dummy, its nearest neighbours are a apart and its rows sqrt(3) a / 2, the bed row
+    is where the square lattice's is, and the particles hold the volume of the asked
+    0.3 m of water to within one particle's area (the rows above it, the last one
+    thinned, make up for the gaps at the walls), so no level is warned about."""
+    from scipy.spatial import cKDTree
+    from mpsfloe.geometry import hexagonal_number_density, hexagonal_spacing_d
+    from mpsfloe.kernels.operators import lattice_constants, number_density
+    n0, _ = lattice_constants(2.1)
+    a_d = hexagonal_spacing_d(2.1)
+    assert hexagonal_number_density(a_d, 2.1) == pytest.approx(n0, rel=1e-12)
+    assert a_d == pytest.approx(1.072, abs=1e-3)
+    d = 0.01
+    case, _ = load_case("hydrostatic", [f"particles.spacing_m={d}", 'particles.arrangement="hexagonal"'])
+    geo = build_geometry(case)
+    p = geo.particles
+    f = p.kind == FLUID
+    fluid, solid = p.pos_m[f], p.pos_m[~f]
+    assert cKDTree(solid).query(fluid)[0].min() >= 0.95 * d
+    gap, _ = cKDTree(fluid).query(fluid, k=2)
+    assert gap[:, 1].min() == pytest.approx(a_d * d, rel=1e-9)
+    assert geo.row_spacing_m == pytest.approx(a_d * d * np.sqrt(3) / 2, rel=1e-12)
+    assert fluid[:, 1].min() == pytest.approx(d / 2)
+    assert geo.site_area_m2 == pytest.approx(a_d * d * geo.row_spacing_m, rel=1e-12)
+    assert abs(f.sum() * geo.site_area_m2 - 0.5 * 0.3) <= geo.site_area_m2
+    assert not any("hexagonal" in w for w in geo.warnings)
+    from mpsfloe.kernels.neighbors import NeighborList
+    nl = NeighborList((-0.1, -0.1), (0.8, 0.7), 2.1 * d, 0.0)
+    nl.build(p.pos_m)
+    n = number_density(p.pos_m, nl.ptr, nl.idx, 2.1 * d)
+    middle = f & (np.abs(p.pos_m[:, 0] - 0.25) < 0.1) & (np.abs(p.pos_m[:, 1] - 0.15) < 0.1)
+    assert middle.sum() > 100
+    assert n[middle] == pytest.approx(np.full(middle.sum(), n0), rel=1e-9)

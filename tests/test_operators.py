@@ -309,6 +309,40 @@ def test_extrapolated_space_potential_is_exact_for_hydrostatic_water(model):
     assert neighbour_term(column[0]) == pytest.approx(0.0, abs=1e-9 * abs(neighbour_term(column[1])))
 
 
+def test_space_potential_divergence_source_reads_the_motion_not_the_deficit():
+    """mps.space_potential_source = "divergence": a deficient particle's PPE source is
+    -<div u*>_i / dt (Tanaka & Masunaga's velocity-divergence source), so on a lattice
+    block at rest or in a rigid rotation it is zero at the top rows (where the density
+    source would read their deficit n < n0 as an expansion of several per cent), and in
+    a uniform expansion u = c r it is -2 c (n_i / n0) / dt: the MPS divergence of the
+    particle's own neighbours. "zero" gives zero whatever the motion."""
+    from types import SimpleNamespace
+    from mpsfloe.config import load_case
+    from mpsfloe.model import Model
+    from mpsfloe.scheme import SpacePotentialSurface
+    d, dt, c = 0.01, 1e-3, 0.5
+    case, _ = load_case("hydrostatic", [f"particles.spacing_m={d}", 'mps.surface="spp"',
+                                        'mps.space_potential_source="divergence"'])
+    model = Model.from_case(case)
+    pos, centre, _ = _lattice(d)
+    nl = NeighborList(pos.min(axis=0) - d, np.ptp(pos, axis=0) + 2 * d, 3.7 * d, 0.6 * d, 2.1 * d)
+    nl.build(pos)
+    n = number_density(pos, nl.near.ptr, nl.near.idx, model.re_nd_m)
+    top = int(np.argmin(np.hypot(pos[:, 0] - 0.3, pos[:, 1] - 0.32)))
+    assert n[top] < 0.8 * model.n0_nd                     # a deficient top-row particle
+    role = roles(np.full(len(pos), FLUID, np.int8))
+    rel = pos - pos[centre]
+    stage = SpacePotentialSurface.from_case(case, model)
+    for vel, expected in ((np.zeros_like(pos), 0.0 * n),
+                          (np.column_stack([-rel[:, 1], rel[:, 0]]) * 3.0, 0.0 * n),
+                          (c * rel, -2.0 * c * n / model.n0_nd / dt)):
+        s = SimpleNamespace(pos_m=pos, vel_m_s=vel, number_density=n, count=len(pos))
+        b = stage.deficient_source(s, role, nl, dt)
+        assert b[[top, centre]] == pytest.approx(expected[[top, centre]], abs=1e-9 * 2 * c / dt)
+    zero = SpacePotentialSurface.from_case(load_case("hydrostatic", ['mps.surface="spp"'])[0], model)
+    assert not zero.deficient_source(s, role, nl, dt).any()
+
+
 def test_gradients_of_the_hydrostatic_field_under_a_free_surface():
     """A lattice block of water whose top row is the free surface (p = 0 there, p = rho g
     (H - y) below): both the antisymmetric and the min-pressure gradient give rho g in

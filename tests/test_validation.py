@@ -107,6 +107,47 @@ def test_space_potential_surface_steadies_the_bed_pressure():
     assert np.abs(rel[interior]).max() < 0.05, rel[interior]
 
 
+def test_hexagonal_start_has_no_burst_and_keeps_the_floe_level():
+    """particles.arrangement = "hexagonal" with the refined scheme. The square lattice is
+    not a stable arrangement under the antisymmetric gradient's pressure-proportional
+    pair repulsion, and rearranges in the first 0.1 s (the burst: 0.05-0.15 m/s rms); the
+    hexagonal one is. In the hydrostatic tank over 0.3-1 s the rms speed stays under half
+    the square lattice's (measured 0.014 against 0.045 m/s; its own start transient, the
+    gaps at the side walls closing, is 0.14 m/s at 0.02 s and 0.03 by 0.1 s), and the
+    interior pressure within 5 %. The floe of `floe_at_rest` stays within 1 degree of
+    level over 1-2 s (measured 0.47 degrees over 1-5 s, 0.45-0.72 in six 1 mm/s starts;
+    from the square lattice 1.8-6.1 degrees) and drifts under 0.2 d (0.05 cm)."""
+    from mpsfloe.validation import floe_rest_summary, run_floe_at_rest
+    hexagonal = ['mps.scheme="refined"', 'particles.arrangement="hexagonal"']
+    def rms_over(res, a, b):
+        t, rms = np.array(res.times_s), np.array(res.rms_speed_m_s)
+        return np.sqrt(np.mean(rms[(t >= a) & (t <= b)] ** 2))
+    hexa = run_hydrostatic(spacing_m=0.01, end_time_s=1.0, overrides=hexagonal)
+    square = run_hydrostatic(spacing_m=0.01, end_time_s=1.0, overrides=hexagonal[:1])
+    assert rms_over(hexa, 0.3, 1.0) < 0.5 * rms_over(square, 0.3, 1.0), (rms_over(hexa, 0.3, 1.0),
+                                                                         rms_over(square, 0.3, 1.0))
+    y = np.array(hexa.bin_centres_m)
+    rel = (np.array(hexa.pressure_Pa) - hexa.exact_Pa) / np.array(hexa.exact_Pa)
+    interior = (y > 0.1 * hexa.depth_m) & (y < 0.7 * hexa.depth_m)
+    assert np.abs(rel[interior]).max() < 0.05, rel[interior]
+    floe = floe_rest_summary(run_floe_at_rest(0.01, 2.0, hexagonal))
+    assert floe["floe_tilt_deg"] < 1.0, floe
+    assert floe["floe_drift_m"] < 0.2 * 0.01, floe
+
+
+def test_space_potential_divergence_source_quiets_the_tank():
+    """mps.space_potential_source = "divergence" (the deficient particles' source is
+    -div u* / dt in place of zero) with the refined scheme and the space potential
+    surface, from the square lattice to 1.5 s: over 1-1.5 s its rms speed is under 0.02
+    m/s (measured 0.014 m/s; the zero source gives 0.022) and the
+    bed probe's range under 10 % of rho g H."""
+    from mpsfloe.validation import still_water_summary
+    spp = ['mps.scheme="refined"', 'mps.surface="spp"', 'mps.space_potential_source="divergence"']
+    figures = still_water_summary(run_hydrostatic(0.01, 1.5, spp), window_s=0.5, settle_s=1.0)
+    assert figures["rms_speed_m_s"] < 0.02, figures
+    assert figures["bed_probe_range_rel"] < 0.10, figures
+
+
 @pytest.fixture(scope="module")
 def dam_break():
     return run_dam_break(spacing_m=0.01, T_end=3.2)  # L/d = 25

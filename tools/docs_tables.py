@@ -89,12 +89,17 @@ def still_water_rows(sw: dict) -> list[tuple[str, str, str]]:
     if "standard" not in sw or "refined" not in sw:
         return []
     st, rf = sw["standard"], sw["refined"]
-    return [("still water over 4-5 s, hydrostatic tank (d = 1 cm), refined scheme", "rms <= 0.01 m/s, largest <= 0.05 m/s",
-             f"{rf['rms_speed_m_s']:.4f} m/s rms, {rf['max_speed_m_s']:.3f} m/s at most "
-             f"(standard: {st['rms_speed_m_s']:.3f}, {st['max_speed_m_s']:.2f})"),
-            ("floe at rest after 1 s (floe_at_rest, d = 1 cm), refined scheme", "tilt <= 1 degree",
-             f"{rf['floe_tilt_deg']:.1f} degrees, drift {100 * rf['floe_drift_m']:.2f} cm "
-             f"(standard: {st['floe_tilt_deg']:.1f} degrees, {100 * st['floe_drift_m']:.1f} cm)")]
+    hx = sw.get("refined, hexagonal start", rf)
+    return [("still water over 4-5 s, hydrostatic tank (d = 1 cm), refined scheme from the hexagonal start",
+             "rms <= 0.01 m/s, largest <= 0.05 m/s",
+             f"{hx['rms_speed_m_s']:.4f} m/s rms, {hx['max_speed_m_s']:.3f} m/s at most (from the square lattice: "
+             f"{rf['rms_speed_m_s']:.4f}, {rf['max_speed_m_s']:.3f}; standard: {st['rms_speed_m_s']:.3f}, "
+             f"{st['max_speed_m_s']:.2f})"),
+            ("floe at rest after 1 s (floe_at_rest, d = 1 cm), refined scheme from the hexagonal start",
+             "tilt <= 1 degree, heave within 0.2 d",
+             f"{hx['floe_tilt_deg']:.2f} degrees, heave {hx['floe_heave_d'][0]:+.2f} to {hx['floe_heave_d'][1]:+.2f} d, "
+             f"drift {100 * hx['floe_drift_m']:.2f} cm (from the square lattice: {rf['floe_tilt_deg']:.1f} degrees; "
+             f"standard: {st['floe_tilt_deg']:.1f} degrees, {100 * st['floe_drift_m']:.1f} cm)")]
 
 
 def paddle_rows(runs: dict) -> list[tuple[str, str, str]]:
@@ -256,7 +261,7 @@ def still_water_table(res: dict) -> str:
                 f"{100 * v['floe_drift_m']:.2f} cm") if "floe_tilt_deg" in v else "– | – | –"
         lines.append(f"| {name} | {v['rms_speed_m_s']:.4f} m/s | {v['max_speed_m_s']:.3f} m/s | "
                      f"{100 * v['pressure_rms_rel_error']:.1f} % ({span(v['pressure_rel_error_range'])}) | "
-                     f"{100 * v['bed_probe_range_rel']:.0f} % | {pct(v['bed_wall_rel_error'])} | {floe} |")
+                     f"{100 * v['bed_probe_range_rel']:.1f} % | {pct(v['bed_wall_rel_error'])} | {floe} |")
     return "\n".join(lines) + "\n"
 
 

@@ -8,6 +8,15 @@ domain) is a wall particle, within `wall_rows + dummy_rows` a dummy, and deeper
 points are dropped. Fluid regions fill the open lattice points they contain, so
 fluid that would overlap a solid is removed.
 
+particles.arrangement = "hexagonal" fills the fluid regions with rows of points a apart,
+each row offset by a / 2 from the one below and sqrt(3) a / 2 above it, instead of the
+square lattice (solids stay on it). a is chosen so that the number density of an
+interior fluid particle is the square lattice's n0 (hexagonal_spacing_d: a = 1.072 d at
+re = 2.1 d), so the pressure source sees no error at the start, and the rows start at
+the lowest fluid row of the square lattice, a spacing above a bed. A hexagonal
+arrangement is an equilibrium of the antisymmetric pressure gradient under pressure;
+the square lattice is not, and rearranges in the first 0.1 s (docs/validation.md).
+
 Every wall particle carries the outward normal of its face (towards the open point
 nearest to it) and the index of its solid. A wall particle with open space also
 behind it, within 2 wall_rows + dummy_rows of its face (a solid too thin for dummies
@@ -52,6 +61,8 @@ class Geometry:
     snapped: list[str] = field(default_factory=list)   # the warnings of edges the lattice moved (snapped_edges)
     lattice: Lattice | None = None
     solid_depth_d: np.ndarray | None = None   # (ny, nx): spacings into the solids, 0 in open space
+    row_spacing_m: float = 0.0   # between the fluid's rows: d, or sqrt(3) a / 2 when hexagonal
+    site_area_m2: float = 0.0    # the water a fluid particle stands for: d^2, or a sqrt(3) a / 2
 
     def depth_at(self, pos_m: np.ndarray) -> np.ndarray:
         """Depth into the static solids (in spacings) at the lattice point nearest each position."""
@@ -78,6 +89,88 @@ def lattice_for(case: Case) -> Lattice:
         return (np.arange(k0, k1) + 0.5) * d
 
     return Lattice(axis(dom.x_min_m, dom.x_max_m), axis(dom.y_min_m, dom.y_max_m))
+
+
+def hexagonal_number_density(a_d: float, re_d: float) -> float:
+    """sum_j w(r_ij) (eq. 5's kernel, re / r - 1) at a site of the hexagonal arrangement
+    of neighbour distance a_d (both in spacings)."""
+    k = int(math.ceil(re_d / a_d)) + 2
+    i, j = np.meshgrid(np.arange(-k, k + 1), np.arange(-k, k + 1))
+    x, y = (i + 0.5 * (j % 2)) * a_d, j * a_d * math.sqrt(3.0) / 2.0
+    r = np.hypot(x, y).ravel()
+    r = r[(r > 0.0) & (r < re_d)]
+    return float((re_d / r - 1.0).sum())
+
+
+def hexagonal_spacing_d(re_d: float) -> float:
+    """a / d of the hexagonal arrangement whose number density at re equals the square
+    lattice's n0 (bisection; the density falls with a)."""
+    from mpsfloe.kernels.operators import lattice_constants
+    n0, _ = lattice_constants(re_d)
+    lo, hi = 0.9, 1.2
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if hexagonal_number_density(mid, re_d) > n0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def hexagonal_sites(x_lim_m, y_lim_m, anchor_m, a_m: float) -> np.ndarray:
+    """The points of the hexagonal arrangement of neighbour distance a_m that cover the
+    box x_lim_m x y_lim_m, with a row through anchor_m (its even rows through anchor's x)."""
+    dy = a_m * math.sqrt(3.0) / 2.0
+    j = np.arange(math.floor((y_lim_m[0] - anchor_m[1]) / dy), math.ceil((y_lim_m[1] - anchor_m[1]) / dy) + 1)
+    i = np.arange(math.floor((x_lim_m[0] - anchor_m[0]) / a_m) - 1, math.ceil((x_lim_m[1] - anchor_m[0]) / a_m) + 1)
+    I, J = np.meshgrid(i, j)
+    return np.column_stack([(anchor_m[0] + (I + 0.5 * (J % 2)) * a_m).ravel(),
+                            (anchor_m[1] + J * dy).ravel()])
+
+
+def hexagonal_fluid(case: Case, pts: np.ndarray, fluid: np.ndarray,
+                    solid: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, list[str]]:
+    """particles.arrangement = "hexagonal" (module docstring): the fluid sites, their
+    start velocities, the row spacing and the notes of the regions whose volume the rows
+    miss. A site is kept where it lies in a fluid region, in the domain and at least
+    0.95 d from every solid point (the square lattice's fluid stands d off them). Each
+    site stands for a * sqrt(3) a / 2 of water, and the rows leave gaps the square
+    lattice does not (every other row ends half a site further from a vertical wall, and
+    the top row is where the rows fall): so a rectangular region whose top is below the
+    domain's takes the rows above its top, the last one thinned evenly, until its count
+    holds the volume it asks (its open square-lattice points times d^2), and the water
+    settles to the asked level once the gaps have closed."""
+    from scipy.spatial import cKDTree
+    d = case.particles.spacing_m
+    a = hexagonal_spacing_d(case.mps.radius_number_density_d) * d
+    dy = a * math.sqrt(3.0) / 2.0
+    lowest = pts[fluid][np.lexsort((pts[fluid][:, 0], pts[fluid][:, 1]))[0]]
+    dom = case.domain
+    sites = hexagonal_sites((dom.x_min_m, dom.x_max_m), (dom.y_min_m, dom.y_max_m), lowest, a)
+    keep = ((sites[:, 0] > dom.x_min_m) & (sites[:, 0] < dom.x_max_m)
+            & (sites[:, 1] > dom.y_min_m) & (sites[:, 1] < dom.y_max_m))
+    if solid.any():
+        dist, _ = cKDTree(pts[solid]).query(sites)
+        keep &= dist >= 0.95 * d
+    inside = np.zeros(len(sites), bool)
+    velocity = np.zeros((len(sites), 2))
+    notes = []
+    for k, r in enumerate(case.fluid_regions):   # a later region's velocity wins where regions overlap
+        mask = region_mask(r, sites) & keep
+        if isinstance(r, Rectangle) and r.y_max_m < dom.y_max_m:
+            x0, x1, _, y1 = r.bbox()
+            wanted = (region_mask(r, pts) & fluid).sum() * d * d / (a * dy)
+            above = keep & (sites[:, 0] > x0) & (sites[:, 0] < x1) & (sites[:, 1] >= y1)
+            for y_row in np.unique(sites[above, 1]):
+                row = np.flatnonzero(above & (sites[:, 1] == y_row))
+                short = int(round(wanted - mask.sum()))
+                if short <= 0:
+                    break
+                mask[row[np.round(np.linspace(0, len(row) - 1, min(short, len(row)))).astype(int)]] = True
+            miss_m = (mask.sum() - wanted) * a * dy / (min(x1, dom.x_max_m) - max(x0, dom.x_min_m))
+            if abs(miss_m) > 0.05 * d:
+                notes.append(f"fluid_regions.{k} ({r.name or r.type}): the hexagonal rows (particles.arrangement, "
+                             f"{dy:.4g} m apart) hold the water of a level {miss_m:+.2g} m off y_max_m {y1:g}")
+        inside |= mask
+        velocity[mask] = r.velocity_m_s
+    return sites[inside], velocity[inside], dy, notes
 
 
 def outline(region) -> np.ndarray:
@@ -277,6 +370,12 @@ def build_geometry(case: Case) -> Geometry:
         raise ValueError("the fluid regions hold no particle at this spacing "
                          f"(particles.spacing_m = {d:g} m)")
     p = case.particles
+    fluid_pos, fluid_vel, row_m, area_m2 = pts[fluid], velocity[fluid], d, d * d
+    if p.arrangement == "hexagonal":
+        fluid_pos, fluid_vel, row_m, notes = hexagonal_fluid(case, pts, fluid, solid)
+        area_m2 = row_m * row_m * 2.0 / math.sqrt(3.0)
+        snapped.extend(notes)
+    n_fluid = len(fluid_pos)
     normals = face_normals(open_.reshape(lat.shape)) if open_.any() else np.zeros(lat.shape + (2,))
     wall_at = np.nonzero(wall)
     # the solid's thickness through each wall point: its depth plus the open space behind it
@@ -286,14 +385,15 @@ def build_geometry(case: Case) -> Geometry:
                                           p.wall_rows))
     wall, dummy = wall.ravel(), dummy.ravel()
     wall_kind = np.where(thickness < 2 * p.wall_rows + p.dummy_rows, THIN_WALL, WALL)
-    kind = np.concatenate([np.full(fluid.sum(), FLUID), wall_kind, np.full(dummy.sum(), DUMMY)])
-    pos = np.concatenate([pts[fluid] + start_jitter_m(case, int(fluid.sum())), pts[wall], pts[dummy]])
+    kind = np.concatenate([np.full(n_fluid, FLUID), wall_kind, np.full(dummy.sum(), DUMMY)])
+    pos = np.concatenate([fluid_pos + start_jitter_m(case, n_fluid), pts[wall], pts[dummy]])
     density = np.full(len(pos), case.fluid.density_kg_m3)
-    fluid_vel = velocity[fluid] + start_velocity_noise_m_s(case, int(fluid.sum()))
+    fluid_vel = fluid_vel + start_velocity_noise_m_s(case, n_fluid)
     vel = np.concatenate([fluid_vel, np.zeros((wall.sum() + dummy.sum(), 2))])
     flat_normals = normals.reshape(-1, 2)
-    normal = np.concatenate([np.zeros((fluid.sum(), 2)), flat_normals[wall], flat_normals[dummy]])
-    owner = np.concatenate([np.full(fluid.sum(), -1), solid_index[wall], solid_index[dummy]])
+    normal = np.concatenate([np.zeros((n_fluid, 2)), flat_normals[wall], flat_normals[dummy]])
+    owner = np.concatenate([np.full(n_fluid, -1), solid_index[wall], solid_index[dummy]])
     particles = Particles.from_arrays(pos, kind, density, vel_m_s=vel, normal_m=normal, solid=owner)
     return Geometry(particles=particles, outlines=outlines, warnings=snapped + geo_warnings, snapped=snapped,
-                    lattice=lat, solid_depth_d=solid_depth.astype(np.float32))
+                    lattice=lat, solid_depth_d=solid_depth.astype(np.float32), row_spacing_m=row_m,
+                    site_area_m2=area_m2)

@@ -158,9 +158,13 @@ class SpacePotentialSurface:
     switches between "surface" and "inside" from one step to the next. Every particle with
     the SURFACE role and n*_i < n0 has one virtual neighbour with p = 0 standing for the
     neighbours it lacks (kernels/operators.py: space_potential_particles): it enters the
-    particle's PPE row on the diagonal, its source is zero (n* replaced by max(n*, n0), the
-    HS rate set to zero, as in OpenMPS), and the minimum-pressure gradient counts its p = 0
-    in the neighbourhood minimum. The antisymmetric gradient takes no SPP term: its sum
+    particle's PPE row on the diagonal, and the minimum-pressure gradient counts its p = 0
+    in the neighbourhood minimum. Its n* < n0 is no compression, so its source is not the
+    scheme's: mps.space_potential_source "zero" (n* replaced by max(n*, n0), the HS rate
+    set to zero, as in OpenMPS: nothing holds the surface rows together) or "divergence"
+    (b_i = -<div u*>_i / dt, the velocity-divergence source of the mixed form, Tanaka &
+    Masunaga 2010: the deficient rows are kept from expanding or compressing without
+    reading their deficit as a density error). The antisymmetric gradient takes no SPP term: its sum
     over the real neighbours already gives 99 % of rho g at the top row of an exact
     hydrostatic lattice, and the SPP's pair term p_i + 0 would halve it (docs/validation.md).
     A particle far from the others (a splash) has the whole n0 as its SPP, so p = 0.
@@ -171,8 +175,11 @@ class SpacePotentialSurface:
     spacing above the outermost particle: operators.space_potential_extrapolated; exact
     for hydrostatic rows, and in the tank about the same as "zero")."""
 
-    def __init__(self, model: Model, laplacian_code: int, extrapolated: bool = False):
+    def __init__(self, model: Model, laplacian_code: int, extrapolated: bool = False,
+                 divergence_source: bool = False):
         self.n0 = model.n0_nd
+        self.re_nd_m = model.re_nd_m
+        self.divergence_source = divergence_source
         self.re_lap_m = model.re_lap_m
         self.spacing_m = model.spacing_m
         self.code = laplacian_code
@@ -182,7 +189,8 @@ class SpacePotentialSurface:
     @classmethod
     def from_case(cls, case, model: Model):
         return cls(model, STAGES["laplacian"][1][case.mps.laplacian].code,
-                   case.mps.space_potential_pressure == "extrapolated")
+                   case.mps.space_potential_pressure == "extrapolated",
+                   case.mps.space_potential_source == "divergence")
 
     def detect(self, s, role, nlist) -> np.ndarray:
         return np.zeros(s.count, dtype=bool)
@@ -196,6 +204,13 @@ class SpacePotentialSurface:
             lap = space_potential_particles(s.pos_m, deficient, nlist.ptr, nlist.idx, self.code,
                                             self.re_lap_m, self.lap0)
         return SpacePotential(laplacian.scale * lap, deficient)
+
+    def deficient_source(self, s, role, nlist, dt_s: float) -> np.ndarray:
+        """The PPE source of the deficient particles (class docstring), per particle."""
+        if not self.divergence_source:
+            return np.zeros(s.count)
+        return -divergence_vector(s.pos_m, s.vel_m_s, nlist.near.ptr, nlist.near.idx, self.re_nd_m,
+                                  self.n0, role) / dt_s
 
 
 # -- source -----------------------------------------------------------------------
@@ -414,7 +429,9 @@ PRESETS = {
     # pressure profile off (+10 % at the bed, -27 % near the top), and the space
     # potential surface ("spp", quieter still) lets the surface layer stand 0.2 d high
     # (+31 % under the plate). Not yet the default: it meets the 0.01 m/s rms and 2 %
-    # pressure targets over 4-5 s, not the largest-speed, bed-probe and floe-tilt ones.
+    # pressure targets over 4-5 s, and from a hexagonal start (particles.arrangement) the
+    # floe-tilt one; not the largest-speed (met with spp's divergence source), bed-probe,
+    # heave and plate ones, and it makes waves 18 % fast.
     "refined": {"collision": "ds", "surface": "threshold", "source_term": "density",
                 "laplacian": "standard", "gradient": "antisymmetric"},
 }

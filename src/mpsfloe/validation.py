@@ -39,7 +39,7 @@ class HydrostaticResult:
     times_s: list = field(default_factory=list)
     max_speed_m_s: list = field(default_factory=list)
     rms_speed_m_s: list = field(default_factory=list)
-    surface_m: list = field(default_factory=list)       # mean height of the top particle row + d/2
+    surface_m: list = field(default_factory=list)       # mean height of the top particle row + half a row
     bin_centres_m: list = field(default_factory=list)
     pressure_Pa: list = field(default_factory=list)     # time-averaged over the second half
     exact_Pa: list = field(default_factory=list)
@@ -58,7 +58,8 @@ def run_hydrostatic(spacing_m: float = 0.01, end_time_s: float = 1.0, overrides=
     d = spacing_m
     region = case.fluid_regions[0]
     H, x0, x1 = region.y_max_m, region.x_min_m, region.x_max_m
-    width_rows = int(round((x1 - x0) / d))
+    row_m = sim.geometry.row_spacing_m                                 # d, or the hexagonal rows'
+    width_rows = int(round((x1 - x0) * row_m / sim.geometry.site_area_m2))
     res = HydrostaticResult(spacing_m=d, depth_m=H)
     n_start = sim.particles.count
     bins = np.arange(0.0, H + 0.5 * d, 3 * d)
@@ -77,7 +78,7 @@ def run_hydrostatic(spacing_m: float = 0.01, end_time_s: float = 1.0, overrides=
         res.times_s.append(sim.time_s)
         res.max_speed_m_s.append(float(speed.max()))
         res.rms_speed_m_s.append(float(np.sqrt((speed ** 2).mean())))
-        res.surface_m.append(float(np.sort(y)[-width_rows:].mean() + d / 2))
+        res.surface_m.append(float(np.sort(y)[-width_rows:].mean() + row_m / 2))
         x = s.pos_m[f, 0]
         res.crossed_wall += int(((x < x0) | (x > x1) | (y < 0.0)).sum())
         if sim.time_s > end_time_s / 2:
@@ -172,8 +173,8 @@ def plot_still_water(hydros: dict[str, HydrostaticResult], floes: dict[str, Floe
     for name, h in hydros.items():
         a.semilogy(h.times_s, h.rms_speed_m_s, label=name)
     a.axhline(0.01, color="k", ls=":", lw=1, label="target 0.01 m/s")
-    a.set(xlabel="t (s)", ylabel="fluid rms speed (m/s)", title="hydrostatic tank, d = 1 cm")
-    a.legend(fontsize=8)
+    a.set(xlabel="t (s)", ylabel="fluid rms speed (m/s)", title="hydrostatic tank, d = 1 cm", ylim=(3e-4, 3.0))
+    a.legend(fontsize=7, ncol=2, loc="upper right")
     for name, f in floes.items():
         b.plot(f.times_s, f.angle_deg, label=name)
     b.axhspan(-1, 1, color="0.9", label="target +-1 degree")
@@ -1280,11 +1281,14 @@ def validate_all(out_dir: Path, only=None) -> dict:
         refined = ['mps.scheme="refined"']
         perturbed = [*refined, "particles.start_velocity_noise_m_s=0.001", "particles.seed=3"]
         spp = [*refined, 'mps.surface="spp"']   # the space potential surface in place of the flag
-        hydros = {name: run_hydrostatic(0.01, 5.0, over) for name, over in
-                  (("standard", []), ("refined", refined), ("refined, 1 mm/s start", perturbed),
-                   ("refined, surface = spp", spp))}
-        floes = {name: run_floe_at_rest(0.01, 5.0, over) for name, over in
-                 (("standard", []), ("refined", refined), ("refined, surface = spp", spp))}
+        hexagonal = [*refined, 'particles.arrangement="hexagonal"']   # a start the gradient keeps at rest
+        spp_hexagonal = [*hexagonal, 'mps.surface="spp"', 'mps.space_potential_source="divergence"',
+                         'mps.space_potential_pressure="extrapolated"']
+        rows = (("standard", []), ("refined", refined), ("refined, 1 mm/s start", perturbed),
+                ("refined, surface = spp", spp), ("refined, hexagonal start", hexagonal),
+                ("refined, hexagonal start, spp with the divergence source", spp_hexagonal))
+        hydros = {name: run_hydrostatic(0.01, 5.0, over) for name, over in rows}
+        floes = {name: run_floe_at_rest(0.01, 5.0, over) for name, over in rows if name != "refined, 1 mm/s start"}
         plot_still_water(hydros, floes, out_dir / "still_water.png")
         summary["still_water"] = {name: still_water_summary(h) | (floe_rest_summary(floes[name]) if name in floes else {})
                                   for name, h in hydros.items()}

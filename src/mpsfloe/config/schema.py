@@ -56,8 +56,13 @@ class ParticlesCfg(Strict):
     * start_jitter_d > 0 displaces every fluid particle's start by a uniform random vector
       with components within +-start_jitter_d * d. A jittered lattice changes the number
       density, and the pressure source turns that into a kick: 0.05 d gives 0.27 m/s in
-      still water, 0.01 d about 1 cm/s (docs/ensembles.md), far from small."""
+      still water, 0.01 d about 1 cm/s (docs/ensembles.md), far from small.
+
+    arrangement: the fluid's start, "square" (the lattice of the solids) or "hexagonal"
+    (geometry.py: rows offset by half a spacing, at the square lattice's number density;
+    the start that the antisymmetric gradient keeps at rest)."""
     spacing_m: Positive
+    arrangement: Literal["square", "hexagonal"] = "square"
     wall_rows: Annotated[int, Field(strict=True, ge=1, le=10)] = 2
     dummy_rows: Annotated[int, Field(strict=True, ge=0, le=10)] = 2
     start_jitter_d: Annotated[float, Field(strict=True, ge=0, le=0.2, allow_inf_nan=False)] = 0.0
@@ -90,6 +95,7 @@ class MPSCfg(Strict):
     surface: StrictStr = "threshold"
     surface_threshold: Annotated[float, Field(strict=True, gt=0, lt=1)] = 0.97
     space_potential_pressure: Literal["zero", "extrapolated"] = "zero"
+    space_potential_source: Literal["zero", "divergence"] = "zero"
     source_term: StrictStr = "density"
     laplacian: StrictStr = "standard"
     wall_pressure: Literal["hydrostatic", "reference"] = "hydrostatic"
