@@ -1286,7 +1286,8 @@ def validate_all(out_dir: Path, only=None) -> dict:
                          'mps.space_potential_pressure="extrapolated"']
         rows = (("standard", []), ("refined", refined), ("refined, 1 mm/s start", perturbed),
                 ("refined, surface = spp", spp), ("refined, hexagonal start", hexagonal),
-                ("refined, hexagonal start, spp with the divergence source", spp_hexagonal))
+                ("refined, hexagonal start, spp with the divergence source", spp_hexagonal),
+                ("the same with gradient = split", [*spp_hexagonal, 'mps.gradient="split"']))
         hydros = {name: run_hydrostatic(0.01, 5.0, over) for name, over in rows}
         floes = {name: run_floe_at_rest(0.01, 5.0, over) for name, over in rows if name != "refined, 1 mm/s start"}
         plot_still_water(hydros, floes, out_dir / "still_water.png")
