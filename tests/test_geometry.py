@@ -102,7 +102,8 @@ def test_hexagonal_arrangement_is_at_n0_off_the_walls_and_its_level_is_reported(
     or dummy, its nearest neighbours are a apart and its rows sqrt(3) a / 2, the bed row
     is where the square lattice's is, and the particles hold the volume of the asked
     0.3 m of water to within one particle's area (the rows above it, the last one
-    thinned, make up for the gaps at the walls), so no level is warned about."""
+    thinned, make up for the gaps at the walls), so no level is warned about; the
+    sloshing box's polygon region, which is not made up, is."""
     from scipy.spatial import cKDTree
     from mpsfloe.geometry import hexagonal_number_density, hexagonal_spacing_d
     from mpsfloe.kernels.operators import lattice_constants, number_density
@@ -124,6 +125,8 @@ def test_hexagonal_arrangement_is_at_n0_off_the_walls_and_its_level_is_reported(
     assert geo.site_area_m2 == pytest.approx(a_d * d * geo.row_spacing_m, rel=1e-12)
     assert abs(f.sum() * geo.site_area_m2 - 0.5 * 0.3) <= geo.site_area_m2
     assert not any("hexagonal" in w for w in geo.warnings)
+    sloshing = build_geometry(load_case("sloshing", ['particles.arrangement="hexagonal"'])[0])
+    assert any(w.startswith("fluid_regions.0") and "hexagonal" in w for w in sloshing.warnings)  # a polygon
     from mpsfloe.kernels.neighbors import NeighborList
     nl = NeighborList((-0.1, -0.1), (0.8, 0.7), 2.1 * d, 0.0)
     nl.build(p.pos_m)

@@ -136,7 +136,8 @@ def hexagonal_fluid(case: Case, pts: np.ndarray, fluid: np.ndarray,
     the top row is where the rows fall): so a rectangular region whose top is below the
     domain's takes the rows above its top, the last one thinned evenly, until its count
     holds the volume it asks (its open square-lattice points times d^2), and the water
-    settles to the asked level once the gaps have closed."""
+    settles to the asked level once the gaps have closed. A region whose water is still
+    more than 0.05 d of level (over its width) off the asked volume gets a note."""
     from scipy.spatial import cKDTree
     d = case.particles.spacing_m
     a = hexagonal_spacing_d(case.mps.radius_number_density_d) * d
@@ -154,9 +155,9 @@ def hexagonal_fluid(case: Case, pts: np.ndarray, fluid: np.ndarray,
     notes = []
     for k, r in enumerate(case.fluid_regions):   # a later region's velocity wins where regions overlap
         mask = region_mask(r, sites) & keep
+        x0, x1, _, y1 = r.bbox()
+        wanted = (region_mask(r, pts) & fluid).sum() * d * d / (a * dy)
         if isinstance(r, Rectangle) and r.y_max_m < dom.y_max_m:
-            x0, x1, _, y1 = r.bbox()
-            wanted = (region_mask(r, pts) & fluid).sum() * d * d / (a * dy)
             above = keep & (sites[:, 0] > x0) & (sites[:, 0] < x1) & (sites[:, 1] >= y1)
             for y_row in np.unique(sites[above, 1]):
                 row = np.flatnonzero(above & (sites[:, 1] == y_row))
@@ -164,10 +165,11 @@ def hexagonal_fluid(case: Case, pts: np.ndarray, fluid: np.ndarray,
                 if short <= 0:
                     break
                 mask[row[np.round(np.linspace(0, len(row) - 1, min(short, len(row)))).astype(int)]] = True
-            miss_m = (mask.sum() - wanted) * a * dy / (min(x1, dom.x_max_m) - max(x0, dom.x_min_m))
-            if abs(miss_m) > 0.05 * d:
-                notes.append(f"fluid_regions.{k} ({r.name or r.type}): the hexagonal rows (particles.arrangement, "
-                             f"{dy:.4g} m apart) hold the water of a level {miss_m:+.2g} m off y_max_m {y1:g}")
+        miss_m = (mask.sum() - wanted) * a * dy / (min(x1, dom.x_max_m) - max(x0, dom.x_min_m))
+        if abs(miss_m) > 0.05 * d:
+            notes.append(f"fluid_regions.{k} ({r.name or r.type}): the hexagonal rows (particles.arrangement, "
+                         f"{dy:.4g} m apart) hold the water of a level {miss_m:+.2g} m off the one asked "
+                         f"(rows are added above a rectangle's top to make up a shortfall; a polygon's or an excess is left)")
         inside |= mask
         velocity[mask] = r.velocity_m_s
     return sites[inside], velocity[inside], dy, notes
