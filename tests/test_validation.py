@@ -139,13 +139,16 @@ def test_space_potential_divergence_source_quiets_the_tank():
     """mps.space_potential_source = "divergence" (the deficient particles' source is
     -div u* / dt in place of zero) with the refined scheme and the space potential
     surface, from the square lattice to 1.5 s: over 1-1.5 s its rms speed is under 0.02
-    m/s (measured 0.014 m/s; the zero source gives 0.022) and the
-    bed probe's range under 10 % of rho g H."""
+    m/s and under that of the paper's zero source in the same tank (measured 0.014
+    against 0.022 m/s), and the bed probe's range under 10 % of rho g H (2.5 %)."""
     from mpsfloe.validation import still_water_summary
-    spp = ['mps.scheme="refined"', 'mps.surface="spp"', 'mps.space_potential_source="divergence"']
-    figures = still_water_summary(run_hydrostatic(0.01, 1.5, spp), window_s=0.5, settle_s=1.0)
-    assert figures["rms_speed_m_s"] < 0.02, figures
-    assert figures["bed_probe_range_rel"] < 0.10, figures
+    spp = ['mps.scheme="refined"', 'mps.surface="spp"']
+    def figures(source):
+        res = run_hydrostatic(0.01, 1.5, [*spp, f'mps.space_potential_source="{source}"'])
+        return still_water_summary(res, window_s=0.5, settle_s=1.0)
+    divergence, zero = figures("divergence"), figures("zero")
+    assert divergence["rms_speed_m_s"] < min(0.02, zero["rms_speed_m_s"]), (divergence, zero)
+    assert divergence["bed_probe_range_rel"] < 0.10, divergence
 
 
 @pytest.fixture(scope="module")

@@ -88,8 +88,7 @@ def still_water_rows(sw: dict) -> list[tuple[str, str, str]]:
     """Issue 12's still-water figures, refined against standard."""
     if "standard" not in sw or "refined" not in sw:
         return []
-    st, rf = sw["standard"], sw["refined"]
-    hx = sw.get("refined, hexagonal start", rf)
+    st, rf, hx = sw["standard"], sw["refined"], sw["refined, hexagonal start"]
     return [("still water over 4-5 s, hydrostatic tank (d = 1 cm), refined scheme from the hexagonal start",
              "rms <= 0.01 m/s, largest <= 0.05 m/s",
              f"{hx['rms_speed_m_s']:.4f} m/s rms, {hx['max_speed_m_s']:.3f} m/s at most (from the square lattice: "

@@ -1284,12 +1284,12 @@ def validate_all(out_dir: Path, only=None) -> dict:
         hexagonal = [*refined, 'particles.arrangement="hexagonal"']   # a start the gradient keeps at rest
         spp_hexagonal = [*hexagonal, 'mps.surface="spp"', 'mps.space_potential_source="divergence"',
                          'mps.space_potential_pressure="extrapolated"']
-        rows = (("standard", []), ("refined", refined), ("refined, 1 mm/s start", perturbed),
-                ("refined, surface = spp", spp), ("refined, hexagonal start", hexagonal),
-                ("refined, hexagonal start, spp with the divergence source", spp_hexagonal),
-                ("the same with gradient = split", [*spp_hexagonal, 'mps.gradient="split"']))
-        hydros = {name: run_hydrostatic(0.01, 5.0, over) for name, over in rows}
-        floes = {name: run_floe_at_rest(0.01, 5.0, over) for name, over in rows if name != "refined, 1 mm/s start"}
+        rows = (("standard", [], True), ("refined", refined, True), ("refined, 1 mm/s start", perturbed, False),
+                ("refined, surface = spp", spp, True), ("refined, hexagonal start", hexagonal, True),
+                ("refined, hexagonal start, spp with the divergence source", spp_hexagonal, True),
+                ("the same with gradient = split", [*spp_hexagonal, 'mps.gradient="split"'], True))
+        hydros = {name: run_hydrostatic(0.01, 5.0, over) for name, over, _ in rows}
+        floes = {name: run_floe_at_rest(0.01, 5.0, over) for name, over, with_floe in rows if with_floe}
         plot_still_water(hydros, floes, out_dir / "still_water.png")
         summary["still_water"] = {name: still_water_summary(h) | (floe_rest_summary(floes[name]) if name in floes else {})
                                   for name, h in hydros.items()}
