@@ -65,7 +65,8 @@ def _floes(count: int) -> str:
 
 BENCHES = {
     "dam_break_ref": ("dam_break", ["particles.spacing_m=0.0025"], 0.2),
-    # the same with mps.scheme = "refined" (DS and the antisymmetric gradient)
+    # the same with mps.scheme = "refined" (DS, the split gradient, the space potential
+    # surface; the hexagonal start)
     "dam_break_refined": ("dam_break", ["particles.spacing_m=0.0025", 'mps.scheme="refined"'], 0.2),
     # the body module's cost: the same start of the dam break with 0, 6 and 100 bodies
     "bodies_0": ("dam_break", ["particles.spacing_m=0.0025"], 0.02),

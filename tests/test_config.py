@@ -52,6 +52,9 @@ def test_missing_section_is_named():
     (("mps", "gradient"), "fancy", "mps.gradient"),
     (("mps", "space_potential_source"), "density", "mps.space_potential_source"),
     (("particles", "arrangement"), "triangular", "particles.arrangement"),
+    (("mps", "space_potential_blend"), [0.99, 0.95], "mps.space_potential_blend"),
+    (("mps", "space_potential_blend"), [0.3, 0.99], "mps.space_potential_blend"),
+    (("mps", "space_potential_divergence_limit_1_s"), 0.0, "mps.space_potential_divergence_limit_1_s"),
 ])
 def test_ranges_checked(path, value, fragment):
     data = _dam_break_dict()

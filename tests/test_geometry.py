@@ -6,9 +6,11 @@ from mpsfloe.config import load_case
 from mpsfloe.geometry import build_geometry
 from mpsfloe.state import DUMMY, FLUID, THIN_WALL, WALL
 
+SQUARE = 'particles.arrangement="square"'   # the lattice builder ("auto" is hexagonal under the refined scheme)
+
 
 def test_tank_rows_and_fluid_count():
-    case, _ = load_case("dam_break", ["particles.spacing_m=0.025"])
+    case, _ = load_case("dam_break", [SQUARE, "particles.spacing_m=0.025"])
     p = build_geometry(case).particles
     d = 0.025
     fluid = p.pos_m[p.kind == FLUID]
@@ -24,7 +26,7 @@ def test_tank_rows_and_fluid_count():
 
 
 def test_fluid_overlapping_a_solid_is_removed():
-    case, _ = load_case("dam_break", ["particles.spacing_m=0.025",
+    case, _ = load_case("dam_break", [SQUARE, "particles.spacing_m=0.025",
                                       'solids=[{type="tank",x_min_m=0.0,x_max_m=1.0,y_min_m=0.0,y_max_m=0.6},'
                                       '{type="rectangle",name="plate",x_min_m=0.1,x_max_m=0.2,y_min_m=0.2,y_max_m=0.3}]'])
     p = build_geometry(case).particles
@@ -40,7 +42,7 @@ def test_fluid_overlapping_a_solid_is_removed():
 
 
 def test_polygon_slope_solid():
-    case, _ = load_case("dam_break", ["particles.spacing_m=0.025",
+    case, _ = load_case("dam_break", [SQUARE, "particles.spacing_m=0.025",
                                       'solids=[{type="tank",x_min_m=0.0,x_max_m=1.0,y_min_m=0.0,y_max_m=0.6},'
                                       '{type="polygon",name="slope",vertices_m=[[0.5,0.0],[1.0,0.0],[1.0,0.25]]}]'])
     p = build_geometry(case).particles
@@ -53,10 +55,10 @@ def test_polygon_slope_solid():
 
 def test_start_jitter_moves_only_fluid_within_its_bound_and_follows_the_seed():
     d = 0.025
-    base = build_geometry(load_case("dam_break", [f"particles.spacing_m={d}"])[0]).particles
+    base = build_geometry(load_case("dam_break", [SQUARE, f"particles.spacing_m={d}"])[0]).particles
 
     def jittered(seed):
-        case, _ = load_case("dam_break", [f"particles.spacing_m={d}", "particles.start_jitter_d=0.1",
+        case, _ = load_case("dam_break", [SQUARE, f"particles.spacing_m={d}", "particles.start_jitter_d=0.1",
                                           f"particles.seed={seed}"])
         return build_geometry(case).particles
 
@@ -78,9 +80,9 @@ def test_an_edge_between_lattice_faces_is_warned_about_with_where_it_goes():
     underside at the surface), and the warnings say so, naming the keys and where each
     edge went; their particles are indeed there. Edges outside the domain and a tank's
     open top are not checked."""
-    case, _ = load_case("channel_current")
+    case, _ = load_case("channel_current", [SQUARE])
     assert not build_geometry(case).snapped
-    case, _ = load_case("channel_current", ["particles.spacing_m=0.02"])
+    case, _ = load_case("channel_current", [SQUARE, "particles.spacing_m=0.02"])
     geo = build_geometry(case)
     notes = geo.snapped
     assert len(notes) == 2 and all(n in geo.warnings for n in notes)
@@ -91,7 +93,7 @@ def test_an_edge_between_lattice_faces_is_warned_about_with_where_it_goes():
     plate = p.pos_m[p.solid == 1]
     assert np.isclose(plate[:, 1].min() - 0.01, 0.44) and np.isclose(plate[:, 1].max() + 0.01, 0.46)
     assert np.isclose(p.pos_m[p.kind == FLUID, 1].max() + 0.01, 0.44)
-    case, _ = load_case("floe_at_rest", ["particles.spacing_m=0.02"])   # its tank's top, 0.45 m, is open
+    case, _ = load_case("floe_at_rest", [SQUARE, "particles.spacing_m=0.02"])   # its tank's top, 0.45 m, is open
     assert not any(w.startswith("solids.0") for w in build_geometry(case).snapped)
 
 

@@ -315,13 +315,14 @@ def test_space_potential_divergence_source_reads_the_motion_not_the_deficit():
     block at rest or in a rigid rotation it is zero at the top rows (where the density
     source would read their deficit n < n0 as an expansion of several per cent), and in
     a uniform expansion u = c r it is -2 c (n_i / n0) / dt: the MPS divergence of the
-    particle's own neighbours. "zero" gives zero whatever the motion."""
+    particle's own neighbours; a divergence beyond mps.space_potential_divergence_limit_1_s
+    is held there. "zero" gives zero whatever the motion."""
     from types import SimpleNamespace
     from mpsfloe.config import load_case
     from mpsfloe.model import Model
     from mpsfloe.scheme import SpacePotentialSurface
     d, dt, c = 0.01, 1e-3, 0.5
-    case, _ = load_case("hydrostatic", [f"particles.spacing_m={d}", 'mps.surface="spp"',
+    case, _ = load_case("hydrostatic", [f"particles.spacing_m={d}", 'mps.scheme="standard"', 'mps.surface="spp"',
                                         'mps.space_potential_source="divergence"'])
     model = Model.from_case(case)
     pos, centre, _ = _lattice(d)
@@ -337,10 +338,36 @@ def test_space_potential_divergence_source_reads_the_motion_not_the_deficit():
                           (np.column_stack([-rel[:, 1], rel[:, 0]]) * 3.0, 0.0 * n),
                           (c * rel, -2.0 * c * n / model.n0_nd / dt)):
         s = SimpleNamespace(pos_m=pos, vel_m_s=vel, number_density=n, count=len(pos))
-        b = stage.deficient_source(s, role, nl, dt)
+        b = stage.deficient_source(s, role, nl, dt, np.zeros(len(pos)))
         assert b[[top, centre]] == pytest.approx(expected[[top, centre]], abs=1e-9 * 2 * c / dt)
-    zero = SpacePotentialSurface.from_case(load_case("hydrostatic", ['mps.surface="spp"'])[0], model)
-    assert not zero.deficient_source(s, role, nl, dt).any()
+    s = SimpleNamespace(pos_m=pos, vel_m_s=100.0 * c * rel, number_density=n, count=len(pos))
+    held = stage.deficient_source(s, role, nl, dt, np.zeros(len(pos)))[centre]   # div u = 100 /s
+    assert held == pytest.approx(-case.mps.space_potential_divergence_limit_1_s / dt, rel=1e-12)
+    zero = SpacePotentialSurface.from_case(load_case("hydrostatic", ['mps.scheme="standard"',
+                                                                     'mps.surface="spp"'])[0], model)
+    assert not zero.deficient_source(s, role, nl, dt, np.zeros(len(pos))).any()
+
+
+def test_space_potential_blend_is_continuous_in_the_number_density():
+    """mps.space_potential_blend = [lo, hi]: a deficient particle's source is the space
+    potential source (here the paper's zero) for n*/n0 <= lo, the scheme's own for
+    n*/n0 >= hi and linear between, so it is continuous in n* (no flag). [1, 1], the
+    default, gives the space potential source to every n* < n0 (the paper's)."""
+    from types import SimpleNamespace
+    from mpsfloe.config import load_case
+    from mpsfloe.model import Model
+    from mpsfloe.scheme import SpacePotentialSurface
+    ratio = np.array([0.6, 0.9, 0.95, 0.96, 0.97, 0.98, 0.99, 0.995])
+    scheme_source = np.full(len(ratio), 7.0)
+    case, _ = load_case("hydrostatic", ['mps.scheme="standard"', 'mps.surface="spp"',
+                                        "mps.space_potential_blend=[0.95, 0.99]"])
+    model = Model.from_case(case)
+    s = SimpleNamespace(number_density=ratio * model.n0_nd, count=len(ratio))
+    b = SpacePotentialSurface.from_case(case, model).deficient_source(s, None, None, 1e-3, scheme_source)
+    assert b == pytest.approx(7.0 * np.array([0, 0, 0, 0.25, 0.5, 0.75, 1, 1]), abs=1e-12)
+    paper = SpacePotentialSurface.from_case(load_case("hydrostatic", ['mps.scheme="standard"',
+                                                                      'mps.surface="spp"'])[0], model)
+    assert not paper.deficient_source(s, None, None, 1e-3, scheme_source).any()
 
 
 def test_gradients_of_the_hydrostatic_field_under_a_free_surface():

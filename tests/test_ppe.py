@@ -17,8 +17,9 @@ from mpsfloe.state import (DUMMY, FACING, FLUID, INFLOW_WALL, MOVES, THIN_WALL, 
 
 
 def _system(case_name, overrides=(), dt_s=1e-3, smoother_radius_m=np.inf):
-    """A case's PPE at its start: (simulation, roles, PPE)."""
-    case, _ = load_case(case_name, list(overrides))
+    """A case's PPE at its start with the standard scheme (the surface flag's Dirichlet rows,
+    the square lattice): (simulation, roles, PPE)."""
+    case, _ = load_case(case_name, ['mps.scheme="standard"', *overrides])
     sim = Simulation(case)
     s, nl, sc, m = sim.particles, sim.nlist, sim.scheme, sim.model
     role = roles(s.kind)

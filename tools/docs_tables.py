@@ -88,17 +88,18 @@ def still_water_rows(sw: dict) -> list[tuple[str, str, str]]:
     """Issue 12's still-water figures, refined against standard."""
     if "standard" not in sw or "refined" not in sw:
         return []
-    st, rf, hx = sw["standard"], sw["refined"], sw["refined, hexagonal start"]
-    return [("still water over 4-5 s, hydrostatic tank (d = 1 cm), refined scheme from the hexagonal start",
-             "rms <= 0.01 m/s, largest <= 0.05 m/s",
-             f"{hx['rms_speed_m_s']:.4f} m/s rms, {hx['max_speed_m_s']:.3f} m/s at most (from the square lattice: "
-             f"{rf['rms_speed_m_s']:.4f}, {rf['max_speed_m_s']:.3f}; standard: {st['rms_speed_m_s']:.3f}, "
-             f"{st['max_speed_m_s']:.2f})"),
-            ("floe at rest after 1 s (floe_at_rest, d = 1 cm), refined scheme from the hexagonal start",
+    st, rf = sw["standard"], sw["refined"]
+    return [("still water over 4-5 s, hydrostatic tank (d = 1 cm), refined scheme",
+             "rms <= 0.01 m/s, largest <= 0.05 m/s; interior pressure <= 2 % rms; bed probe <= 2 % of rho g H",
+             f"{rf['rms_speed_m_s']:.4f} m/s rms, {rf['max_speed_m_s']:.3f} m/s at most; "
+             f"{100 * rf['pressure_rms_rel_error']:.1f} %; {100 * rf['bed_probe_range_rel']:.1f} % "
+             f"(standard: {st['rms_speed_m_s']:.3f}, {st['max_speed_m_s']:.2f} m/s; "
+             f"{100 * st['pressure_rms_rel_error']:.1f} %; {100 * st['bed_probe_range_rel']:.0f} %)"),
+            ("floe at rest after 1 s (floe_at_rest, d = 1 cm), refined scheme",
              "tilt <= 1 degree, heave within 0.2 d",
-             f"{hx['floe_tilt_deg']:.2f} degrees, heave {hx['floe_heave_d'][0]:+.2f} to {hx['floe_heave_d'][1]:+.2f} d, "
-             f"drift {100 * hx['floe_drift_m']:.2f} cm (from the square lattice: {rf['floe_tilt_deg']:.1f} degrees; "
-             f"standard: {st['floe_tilt_deg']:.1f} degrees, {100 * st['floe_drift_m']:.1f} cm)")]
+             f"{rf['floe_tilt_deg']:.2f} degrees, heave {rf['floe_heave_d'][0]:+.2f} to {rf['floe_heave_d'][1]:+.2f} d, "
+             f"drift {100 * rf['floe_drift_m']:.2f} cm (standard: {st['floe_tilt_deg']:.1f} degrees, "
+             f"{100 * st['floe_drift_m']:.1f} cm)")]
 
 
 def paddle_rows(runs: dict) -> list[tuple[str, str, str]]:

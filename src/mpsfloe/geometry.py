@@ -8,7 +8,8 @@ domain) is a wall particle, within `wall_rows + dummy_rows` a dummy, and deeper
 points are dropped. Fluid regions fill the open lattice points they contain, so
 fluid that would overlap a solid is removed.
 
-particles.arrangement = "hexagonal" fills the fluid regions with rows of points a apart,
+particles.arrangement = "hexagonal" (or "auto" under the antisymmetric or split gradient:
+Case.fluid_arrangement) fills the fluid regions with rows of points a apart,
 each row offset by a / 2 from the one below and sqrt(3) a / 2 above it, instead of the
 square lattice (solids stay on it). a is chosen so that the number density of an
 interior fluid particle is the square lattice's n0 (hexagonal_spacing_d: a = 1.072 d at
@@ -373,7 +374,7 @@ def build_geometry(case: Case) -> Geometry:
                          f"(particles.spacing_m = {d:g} m)")
     p = case.particles
     fluid_pos, fluid_vel, row_m, area_m2 = pts[fluid], velocity[fluid], d, d * d
-    if p.arrangement == "hexagonal":
+    if case.fluid_arrangement == "hexagonal":
         fluid_pos, fluid_vel, row_m, notes = hexagonal_fluid(case, pts, fluid, solid)
         area_m2 = row_m * row_m * 2.0 / math.sqrt(3.0)
         snapped.extend(notes)

@@ -164,20 +164,40 @@ class SpacePotentialSurface:
     set to zero, as in OpenMPS: nothing holds the surface rows together) or "divergence"
     (b_i = -<div u*>_i / dt, the velocity-divergence source of the mixed form, Tanaka &
     Masunaga 2010: the deficient rows are kept from expanding or compressing without
-    reading their deficit as a density error). The antisymmetric gradient takes no SPP term: its sum
-    over the real neighbours already gives 99 % of rho g at the top row of an exact
-    hydrostatic lattice, and the SPP's pair term p_i + 0 would halve it (docs/validation.md).
+    reading their deficit as a density error), with |<div u*>_i| held at
+    mps.space_potential_divergence_limit_1_s (10 /s): the surface layer of still water
+    moves at a few tenths of a per second, and the source keeps it together; splashes
+    and closing cavities in a dam break reach hundreds, where the unlimited source, with
+    the gradient it feeds, gave pressures of 20-80 kPa in particles with n*/n0 = 0.4-0.9
+    and raised the water's energy by up to 10 % in one step (docs/validation.md).
+
+    The antisymmetric gradient takes no SPP term: its sum over the real neighbours
+    already gives 99 % of rho g at the top row of an exact hydrostatic lattice, and the
+    SPP's pair term p_i + 0 would halve it (docs/validation.md).
     A particle far from the others (a splash) has the whole n0 as its SPP, so p = 0.
 
     mps.space_potential_pressure: "zero" (the paper's: the virtual neighbour at p = 0 at
     the missing sites, a spacing and more above a top-row particle) or "extrapolated"
     (the missing sites carry p_i extrapolated linearly to zero at the surface, half a
     spacing above the outermost particle: operators.space_potential_extrapolated; exact
-    for hydrostatic rows, and in the tank about the same as "zero")."""
+    for hydrostatic rows, and in the tank about the same as "zero").
+
+    mps.space_potential_blend = [lo, hi]: n* < n0 is a missing neighbourhood at the
+    surface, but inside the water it is fluid expanded by the particles' disorder, which
+    the paper's one-sided source never pulls back, so the water above the deep rows
+    loosens and stands high (0.16 d in the hydrostatic tank; docs/validation.md). A
+    deficient particle takes the space potential source where n*/n0 <= lo, the scheme's
+    own source where n*/n0 >= hi, and chi b_scheme + (1 - chi) b_spp with
+    chi = (n*/n0 - lo) / (hi - lo) between: continuous in n*, so no particle's source
+    jumps as it crosses a threshold. The top row of a lattice has n*/n0 about 0.65-0.68,
+    the second 0.98-0.99 (square) or 0.98 (hexagonal). [1, 1] is the paper's."""
 
     def __init__(self, model: Model, laplacian_code: int, extrapolated: bool = False,
-                 divergence_source: bool = False):
+                 divergence_source: bool = False, blend: tuple[float, float] = (1.0, 1.0),
+                 divergence_limit_1_s: float = 10.0):
         self.n0 = model.n0_nd
+        self.blend = blend
+        self.divergence_limit_1_s = divergence_limit_1_s
         self.re_nd_m = model.re_nd_m
         self.divergence_source = divergence_source
         self.re_lap_m = model.re_lap_m
@@ -190,7 +210,8 @@ class SpacePotentialSurface:
     def from_case(cls, case, model: Model):
         return cls(model, STAGES["laplacian"][1][case.mps.laplacian].code,
                    case.mps.space_potential_pressure == "extrapolated",
-                   case.mps.space_potential_source == "divergence")
+                   case.mps.space_potential_source == "divergence", tuple(case.mps.space_potential_blend),
+                   case.mps.space_potential_divergence_limit_1_s)
 
     def detect(self, s, role, nlist) -> np.ndarray:
         return np.zeros(s.count, dtype=bool)
@@ -205,12 +226,19 @@ class SpacePotentialSurface:
                                             self.re_lap_m, self.lap0)
         return SpacePotential(laplacian.scale * lap, deficient)
 
-    def deficient_source(self, s, role, nlist, dt_s: float) -> np.ndarray:
-        """The PPE source of the deficient particles (class docstring), per particle."""
-        if not self.divergence_source:
-            return np.zeros(s.count)
-        return -divergence_vector(s.pos_m, s.vel_m_s, nlist.near.ptr, nlist.near.idx, self.re_nd_m,
-                                  self.n0, role) / dt_s
+    def deficient_source(self, s, role, nlist, dt_s: float, scheme_source: np.ndarray) -> np.ndarray:
+        """The PPE source of the deficient particles (class docstring), per particle:
+        scheme_source (the scheme's own) blended with the space potential source by
+        n*/n0 over mps.space_potential_blend."""
+        if self.divergence_source:
+            div = divergence_vector(s.pos_m, s.vel_m_s, nlist.near.ptr, nlist.near.idx, self.re_nd_m, self.n0, role)
+            spp = -np.clip(div, -self.divergence_limit_1_s, self.divergence_limit_1_s) / dt_s
+        else:
+            spp = np.zeros(s.count)
+        lo, hi = self.blend
+        ratio = s.number_density / self.n0
+        chi = np.clip((ratio - lo) / (hi - lo), 0.0, 1.0) if hi > lo else (ratio >= hi).astype(float)
+        return chi * scheme_source + (1.0 - chi) * spp
 
 
 # -- source -----------------------------------------------------------------------
@@ -424,16 +452,22 @@ STAGES = {
 PRESETS = {
     "standard": {"collision": "standard", "surface": "threshold", "source_term": "density",
                  "laplacian": "standard", "gradient": "min_pressure"},
-    # the best result measured (docs/validation.md, "Refined scheme"): the antisymmetric
-    # gradient with DS in place of collisions; the HS/ECS source and HL moved the
-    # pressure profile off (+10 % at the bed, -27 % near the top), and the space
-    # potential surface ("spp", quieter still) lets the surface layer stand 0.2 d high
-    # (+31 % under the plate). Not yet the default: it meets the 0.01 m/s rms and 2 %
-    # pressure targets over 4-5 s, and from a hexagonal start (particles.arrangement) the
-    # floe-tilt one; not the largest-speed (met with spp's divergence source), bed-probe,
-    # heave and plate ones, and it makes waves 18 % fast.
-    "refined": {"collision": "ds", "surface": "threshold", "source_term": "density",
-                "laplacian": "standard", "gradient": "antisymmetric"},
+    # the combination that validates best (docs/validation.md, "Refined scheme"): DS in
+    # place of collisions; the split gradient (antisymmetric up to 4 cm of head: it
+    # conserves momentum between fluid and floes, and its stiffness stays off the deep
+    # water, where it made waves 18 % fast); the space potential surface (no flickering
+    # flag) with the pressure extrapolated to the surface and the velocity-divergence
+    # source at its deficient particles, blended to the density source from n*/n0 = 0.95
+    # to 0.99 so that expanded water is pulled back. With the hexagonal start (chosen by
+    # particles.arrangement = "auto" under this gradient) it meets the six still-water
+    # targets of issue 12 over 4-5 s. Not the default: the hexagonal arrangement that the
+    # antisymmetric form's repulsion keeps at rest is an elastic solid, which holds a body
+    # of specific gravity 1.2 up (docs/validation.md). The HS/ECS sources and HL moved
+    # the pressure profile off (+10 % at the bed, -27 % near the top) and are not in it.
+    "refined": {"collision": "ds", "surface": "spp", "source_term": "density",
+                "laplacian": "standard", "gradient": "split",
+                "space_potential_source": "divergence", "space_potential_pressure": "extrapolated",
+                "space_potential_blend": (0.95, 0.99)},
 }
 
 

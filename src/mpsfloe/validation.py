@@ -1256,7 +1256,8 @@ SECOND_ORDER_PADDLES = {"order 1": (1, "full"), "order 2, long-wave theory": (2,
                         "order 2, full theory": (2, "full")}
 
 # the sloshing runs of `mpsfloe validate --only sloshing`: label -> (d, overrides)
-SLOSHING_RUNS = {"standard, d = 1 cm": (0.01, []), "standard, d = 0.5 cm": (0.005, []),
+SLOSHING_RUNS = {"standard, d = 1 cm": (0.01, ['mps.scheme="standard"']),
+                 "standard, d = 0.5 cm": (0.005, ['mps.scheme="standard"']),
                  "refined, d = 1 cm": (0.01, ['mps.scheme="refined"'])}
 
 
@@ -1271,7 +1272,7 @@ def validate_all(out_dir: Path, only=None) -> dict:
     wanted = set(only or VALIDATIONS)
     reference = martin_moyce()
     if "hydrostatic" in wanted:
-        hydro = run_hydrostatic(0.01, 2.0)
+        hydro = run_hydrostatic(0.01, 2.0, ['mps.scheme="standard"'])   # the standard scheme's tank
         plot_hydrostatic(hydro, out_dir / "hydrostatic.png")
         summary["hydrostatic"] = {k: v for k, v in asdict(hydro).items() if not isinstance(v, list)} | {
             "pressure_rel_error": ((np.array(hydro.pressure_Pa) - hydro.exact_Pa) / hydro.exact_Pa).tolist(),
@@ -1280,21 +1281,22 @@ def validate_all(out_dir: Path, only=None) -> dict:
     if "still_water" in wanted:
         refined = ['mps.scheme="refined"']
         perturbed = [*refined, "particles.start_velocity_noise_m_s=0.001", "particles.seed=3"]
-        spp = [*refined, 'mps.surface="spp"']   # the space potential surface in place of the flag
-        hexagonal = [*refined, 'particles.arrangement="hexagonal"']   # a start the gradient keeps at rest
-        spp_hexagonal = [*hexagonal, 'mps.surface="spp"', 'mps.space_potential_source="divergence"',
-                         'mps.space_potential_pressure="extrapolated"']
-        rows = (("standard", [], True), ("refined", refined, True), ("refined, 1 mm/s start", perturbed, False),
-                ("refined, surface = spp", spp, True), ("refined, hexagonal start", hexagonal, True),
-                ("refined, hexagonal start, spp with the divergence source", spp_hexagonal, True),
-                ("the same with gradient = split", [*spp_hexagonal, 'mps.gradient="split"'], True))
+        # the refined preset before session 21: DS and the antisymmetric gradient with the flag
+        previous = [*refined, 'mps.surface="threshold"', 'mps.gradient="antisymmetric"']
+        rows = (("standard", ['mps.scheme="standard"'], True), ("refined", refined, True), ("refined, 1 mm/s start", perturbed, True),
+                ("refined without the blend (the paper's one-sided source at every n* < n0)",
+                 [*refined, "mps.space_potential_blend=[1.0, 1.0]"], True),
+                ("the previous refined preset (surface flag, antisymmetric gradient), square lattice",
+                 [*previous, 'particles.arrangement="square"'], True),
+                ("the previous refined preset, hexagonal start", [*previous, 'particles.arrangement="hexagonal"'], True))
         hydros = {name: run_hydrostatic(0.01, 5.0, over) for name, over, _ in rows}
         floes = {name: run_floe_at_rest(0.01, 5.0, over) for name, over, with_floe in rows if with_floe}
         plot_still_water(hydros, floes, out_dir / "still_water.png")
         summary["still_water"] = {name: still_water_summary(h) | (floe_rest_summary(floes[name]) if name in floes else {})
                                   for name, h in hydros.items()}
     if "plate" in wanted:
-        summary["plate"] = asdict(run_plate_at_rest(0.01, 2.0))
+        summary["plate"] = {scheme: asdict(run_plate_at_rest(0.01, 2.0, [f'mps.scheme="{scheme}"']))
+                            for scheme in ("standard", "refined")}
     if "impact" in wanted:
         impacts = {scheme: run_dam_break_impact(0.01, 1.5, 0.02, [f'mps.scheme="{scheme}"'])
                    for scheme in ("standard", "refined")}

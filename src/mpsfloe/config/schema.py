@@ -60,9 +60,12 @@ class ParticlesCfg(Strict):
 
     arrangement: the fluid's start, "square" (the lattice of the solids) or "hexagonal"
     (geometry.py: rows offset by half a spacing, at the square lattice's number density;
-    the start that the antisymmetric gradient keeps at rest)."""
+    the start that the antisymmetric gradient keeps at rest); "auto" (the default) is
+    hexagonal where mps.gradient is "antisymmetric" or "split" (their pressure-
+    proportional repulsion makes the square lattice give way) and square otherwise
+    (Case.fluid_arrangement)."""
     spacing_m: Positive
-    arrangement: Literal["square", "hexagonal"] = "square"
+    arrangement: Literal["auto", "square", "hexagonal"] = "auto"
     wall_rows: Annotated[int, Field(strict=True, ge=1, le=10)] = 2
     dummy_rows: Annotated[int, Field(strict=True, ge=0, le=10)] = 2
     start_jitter_d: Annotated[float, Field(strict=True, ge=0, le=0.2, allow_inf_nan=False)] = 0.0
@@ -85,10 +88,16 @@ class FluidCfg(Strict):
 class MPSCfg(Strict):
     """Model choices. collision, surface, source_term, laplacian and gradient name stages
     of the scheme (scheme.py: STAGES lists the names each accepts); `scheme` is a preset
-    of them (scheme.PRESETS), and a stage named in the case file overrides its preset.
+    of them (scheme.PRESETS; "standard", the seed's model and the default, or "refined"),
+    and a stage named in the case file overrides its preset.
     split_head_m: the water head rho g h of the cap of gradient = "split"
     (scheme.SplitGradient): the antisymmetric pair form up to that pressure, the
-    corrected difference form above it."""
+    corrected difference form above it.
+    space_potential_blend = [lo, hi] (surface = "spp"): a deficient particle with
+    n*/n0 <= lo takes space_potential_source, one with n*/n0 >= hi the scheme's own
+    source, linearly between (scheme.SpacePotentialSurface); [1, 1], the paper's, gives
+    every n* < n0 the space potential source. space_potential_divergence_limit_1_s: the
+    largest |div u*| the "divergence" source answers (it is held there beyond)."""
     scheme: Literal["standard", "refined"] = "standard"
     radius_number_density_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 2.1
     radius_laplacian_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 3.1
@@ -96,6 +105,9 @@ class MPSCfg(Strict):
     surface_threshold: Annotated[float, Field(strict=True, gt=0, lt=1)] = 0.97
     space_potential_pressure: Literal["zero", "extrapolated"] = "zero"
     space_potential_source: Literal["zero", "divergence"] = "zero"
+    space_potential_divergence_limit_1_s: Annotated[float, Field(strict=True, gt=0, allow_inf_nan=False)] = 10.0
+    space_potential_blend: tuple[Annotated[float, Field(strict=True, ge=0.5, le=1.0)],
+                                 Annotated[float, Field(strict=True, ge=0.5, le=1.0)]] = (1.0, 1.0)
     source_term: StrictStr = "density"
     laplacian: StrictStr = "standard"
     wall_pressure: Literal["hydrostatic", "reference"] = "hydrostatic"
@@ -125,6 +137,13 @@ class MPSCfg(Strict):
             if getattr(self, key) not in names:
                 raise ValueError(f"mps.{key} = {getattr(self, key)!r} is not a known stage; "
                                  f"choose one of {', '.join(repr(n) for n in names)}")
+        return self
+
+    @model_validator(mode="after")
+    def _blend_in_order(self):
+        lo, hi = self.space_potential_blend
+        if lo > hi:
+            raise ValueError(f"mps.space_potential_blend = [{lo}, {hi}]: the first n*/n0 must not exceed the second")
         return self
 
 
@@ -465,6 +484,14 @@ class Case(Strict):
         if problem is not None:
             raise ValueError(problem)
         return self
+
+    @property
+    def fluid_arrangement(self) -> str:
+        """particles.arrangement with "auto" resolved: "hexagonal" under the gradients
+        whose pair force repels in proportion to the pressure, else "square"."""
+        if self.particles.arrangement != "auto":
+            return self.particles.arrangement
+        return "hexagonal" if self.mps.gradient in ("antisymmetric", "split") else "square"
 
     @property
     def inflow_rows(self) -> int:
