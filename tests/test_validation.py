@@ -102,11 +102,12 @@ def test_refined_scheme_settles_after_a_perturbation_and_keeps_the_pressure(hydr
 
 
 def test_space_potential_surface_steadies_the_bed_pressure():
-    """mps.surface = "spp" (space potential particles, no surface flag) with the refined
-    scheme in the same tank to 1.5 s: the bed probe's pressure varies by at most 15 % of
+    """mps.surface = "spp" (space potential particles, no surface flag) as first built
+    (PREVIOUS_SPP: the paper's zero source and p = 0 sites, the antisymmetric gradient,
+    the square lattice) in the same tank to 1.5 s: the bed probe's pressure varies by at most 15 % of
     rho g H over 1-1.5 s (measured 4.6 %, the same over 1-5 s; 104-127 % with the flag,
     whose flicker makes each step's pressure jump), its rms speed over 1-1.5 s is below
-    0.03 m/s (measured 0.022; the refined preset's 0.021) and its time-averaged interior
+    0.03 m/s (measured 0.022; the previous refined preset's 0.021) and its time-averaged interior
     pressure within 5 % of rho g (H - y) (measured +1.3 to +3.1 %)."""
     from mpsfloe.validation import still_water_summary
     spp = run_hydrostatic(spacing_m=0.01, end_time_s=1.5, overrides=PREVIOUS_SPP)
@@ -120,7 +121,8 @@ def test_space_potential_surface_steadies_the_bed_pressure():
 
 
 def test_hexagonal_start_has_no_burst_and_keeps_the_floe_level():
-    """particles.arrangement = "hexagonal" with the refined scheme. The square lattice is
+    """particles.arrangement = "hexagonal" with the previous refined preset
+    (PREVIOUS_REFINED: DS, the antisymmetric gradient, the flag). The square lattice is
     not a stable arrangement under the antisymmetric gradient's pressure-proportional
     pair repulsion, and rearranges in the first 0.1 s (the burst: 0.05-0.15 m/s rms); the
     hexagonal one is. In the hydrostatic tank over 0.3-1 s the rms speed stays under half
@@ -149,8 +151,8 @@ def test_hexagonal_start_has_no_burst_and_keeps_the_floe_level():
 
 def test_space_potential_divergence_source_quiets_the_tank():
     """mps.space_potential_source = "divergence" (the deficient particles' source is
-    -div u* / dt in place of zero) with the refined scheme and the space potential
-    surface, from the square lattice to 1.5 s: over 1-1.5 s its rms speed is under 0.02
+    -div u* / dt in place of zero) with the space potential surface as first built
+    (PREVIOUS_SPP), from the square lattice to 1.5 s: over 1-1.5 s its rms speed is under 0.02
     m/s and under that of the paper's zero source in the same tank (measured 0.014
     against 0.022 m/s), and the bed probe's range under 10 % of rho g H (2.5 %)."""
     from mpsfloe.validation import still_water_summary
@@ -343,7 +345,8 @@ def test_sloshing_mode_has_linear_theorys_period_and_never_grows(tmp_path):
 
 
 def test_split_gradient_takes_most_of_the_antisymmetric_period_error_off(tmp_path):
-    """The same box with the refined preset's gradient replaced by gradient = "split"
+    """The same box with the previous refined preset's gradient (PREVIOUS_REFINED)
+    replaced by gradient = "split"
     (the antisymmetric form up to rho g x 4 cm, the corrected difference form above):
     omega within 10 % of linear theory, where the antisymmetric form's stiffness in
     proportion to the pressure gives +16-19 % (docs/validation.md, "Sloshing"); the cap

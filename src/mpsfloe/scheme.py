@@ -210,7 +210,7 @@ class SpacePotentialSurface:
     def from_case(cls, case, model: Model):
         return cls(model, STAGES["laplacian"][1][case.mps.laplacian].code,
                    case.mps.space_potential_pressure == "extrapolated",
-                   case.mps.space_potential_source == "divergence", tuple(case.mps.space_potential_blend),
+                   case.mps.space_potential_source == "divergence", case.mps.space_potential_blend,
                    case.mps.space_potential_divergence_limit_1_s)
 
     def detect(self, s, role, nlist) -> np.ndarray:

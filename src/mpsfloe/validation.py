@@ -1283,7 +1283,8 @@ def validate_all(out_dir: Path, only=None) -> dict:
         perturbed = [*refined, "particles.start_velocity_noise_m_s=0.001", "particles.seed=3"]
         # the refined preset before session 21: DS and the antisymmetric gradient with the flag
         previous = [*refined, 'mps.surface="threshold"', 'mps.gradient="antisymmetric"']
-        rows = (("standard", ['mps.scheme="standard"'], True), ("refined", refined, True), ("refined, 1 mm/s start", perturbed, True),
+        rows = (("standard", ['mps.scheme="standard"'], True), ("refined", refined, True),
+                ("refined, 1 mm/s start", perturbed, True),
                 ("refined without the blend (the paper's one-sided source at every n* < n0)",
                  [*refined, "mps.space_potential_blend=[1.0, 1.0]"], True),
                 ("the previous refined preset (surface flag, antisymmetric gradient), square lattice",
