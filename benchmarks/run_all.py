@@ -2,7 +2,8 @@
 
 dam_break_ref: the Koshizuka lab's reference dam break, refined: a 0.25 m x 0.5 m
 column in a 1.0 m x 0.6 m tank at d = 2.5 mm (about 20,000 fluid particles),
-simulated from 0 to 0.2 s; dam_break_refined the same with mps.scheme = "refined".
+simulated from 0 to 0.2 s with the default scheme (refined); dam_break_standard the same
+with mps.scheme = "standard" (Koshizuka & Oka 1996, the reference code's).
 bodies_*: the body module's cost. channel: the
 open_channel case at d = 4 mm (about 21,000 particles) with inflow, weir and sink,
 whose `boundaries` phase is the cost of the inflow and outflow. shared_machine: the
@@ -65,9 +66,9 @@ def _floes(count: int) -> str:
 
 BENCHES = {
     "dam_break_ref": ("dam_break", ["particles.spacing_m=0.0025"], 0.2),
-    # the same with mps.scheme = "refined" (DS, the split gradient, the space potential
-    # surface; the hexagonal start)
-    "dam_break_refined": ("dam_break", ["particles.spacing_m=0.0025", 'mps.scheme="refined"'], 0.2),
+    # the same with the seed's scheme (the standard collision, the surface flag, the
+    # density source, the minimum-pressure gradient; the square lattice)
+    "dam_break_standard": ("dam_break", ["particles.spacing_m=0.0025", 'mps.scheme="standard"'], 0.2),
     # the body module's cost: the same start of the dam break with 0, 6 and 100 bodies
     "bodies_0": ("dam_break", ["particles.spacing_m=0.0025"], 0.02),
     "bodies_6": ("dam_break", ["particles.spacing_m=0.0025", _floes(6)], 0.02),

@@ -215,10 +215,16 @@ def test_floes_in_a_surge_do_not_pass_through_each_other_or_the_wall():
 
 
 def _dry_case(bodies: str):
-    """A closed box without gravity and with a puddle in one corner, for contact tests."""
+    """A closed box without gravity and with a puddle in one corner, for contact tests:
+    the standard scheme, whose surface flag leaves a dry body's particles at p = 0, so that
+    the contact model alone acts. (Under the refined scheme's space potential surface the
+    PPE gives the touching particles a pressure, and its split gradient's part above the
+    cap is not a pair force: a floe thrown at a wall at 0.5 m/s leaves at 0.078 m/s
+    rather than e 0.5 = 0.1 m/s, two thrown at each other leave with 0.00055 m/s
+    upward; docs/validation.md, "The refined preset".)"""
     return load_case("floe_at_rest", [
         "fluid.gravity_m_s2=0.0", "fluid_regions.0.x_max_m=0.03", "fluid_regions.0.y_max_m=0.03",
-        "time.end_time_s=0.5", "mps.collision=\"off\"", bodies])[0]
+        "time.end_time_s=0.5", 'mps.scheme="standard"', "mps.collision=\"off\"", bodies])[0]
 
 
 def test_two_floes_collide_as_rigid_bodies():

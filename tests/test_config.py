@@ -122,7 +122,10 @@ def test_scheme_preset_names_its_stages_and_a_named_stage_overrides_it():
         assert getattr(case.mps, key) == name
     case, _ = load_case("hydrostatic", ['mps.scheme="refined"', 'mps.collision="standard"'])
     assert case.mps.collision == "standard" and case.mps.source_term == PRESETS["refined"]["source_term"]
-    assert load_case("hydrostatic")[0].mps.source_term == "density"     # standard by default
+    default = load_case("hydrostatic")[0].mps                               # refined by default
+    assert default.scheme == "refined" and default.source_term == PRESETS["refined"]["source_term"]
+    standard = load_case("hydrostatic", ['mps.scheme="standard"'])[0].mps
+    assert (standard.source_term, standard.pressure_relaxation, standard.split_head_m) == ("density", 0.2, 0.04)
     data = _dam_break_dict()
     data["mps"]["scheme"] = "fancy"
     assert "mps.scheme" in _error(data)

@@ -85,8 +85,9 @@ def test_a_swept_edge_between_lattice_faces_is_reported_once_with_its_grid_point
     """channel_current at d = 2 cm swept over the plate's underside 0.44 / 0.43 / 0.42 m:
     the lattice builds 0.43 at 0.44 (so two grid points build the same plate), which the
     sweep reports before it runs, naming the grid point; the water's 0.45 -> 0.44 m, the
-    same at every point, once."""
-    members = plan("channel_current", tmp_path, 2, ["particles.spacing_m=0.02"],
+    same at every point, once (the square lattice's notes; the hexagonal start, the refined
+    scheme's, notes its own level at each point)."""
+    members = plan("channel_current", tmp_path, 2, ["particles.spacing_m=0.02", 'particles.arrangement="square"'],
                    parse_vary(["solids.1.y_min_m=0.44,0.43,0.42"]), Perturbation(1e-3, 0.0))
     notes = lattice_notes("channel_current", members)
     moved = [n for n in notes if "y_min_m 0.43 -> 0.44 m" in n]

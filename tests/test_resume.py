@@ -402,7 +402,7 @@ def test_a_format_3_checkpoint_resumes_to_the_result_of_a_straight_run(tmp_path)
     case = Path(__file__).parent / "cases" / "tiny_plate.toml"
     for args in (["run", str(case), "--out", str(straight), "--set", "time.end_time_s=0.2",
                   "--set", "output.vtu=false", "--set", "checkpoint.interval_s=0.05",
-                  "--set", "checkpoint.keep=10"],
+                  "--set", "checkpoint.keep=10", "--set", 'mps.scheme="standard"'],   # the fixture's scheme
                  ["run", "--resume", str(resumed)]):
         p = mpsfloe(*args, "--quiet", "--no-report")
         _, err = p.communicate(timeout=300)

@@ -4,8 +4,8 @@ import json
 import numpy as np
 import pytest
 
-from mpsfloe.validation import (front_errors, release_offset, run_dam_break, run_hydrostatic, run_short_crest,
-                                run_sloshing)
+from mpsfloe.validation import (SESSION21_REFINED, front_errors, release_offset, run_dam_break, run_hydrostatic,
+                                run_short_crest, run_sloshing)
 
 pytestmark = pytest.mark.slow    # whole-case simulations: `make test-fast` leaves them out
 
@@ -70,11 +70,12 @@ def test_hydrostatic_rms_speed_no_worse_than_the_reference_code(hydro):
 
 
 # the refined preset before session 21 (DS and the antisymmetric gradient with the surface
-# flag, from the square lattice), for the tests of the stages it was measured with
-PREVIOUS_REFINED = ['mps.scheme="refined"', 'mps.surface="threshold"', 'mps.gradient="antisymmetric"',
+# flag and the density source, from the square lattice), for the tests of the stages it was
+# measured with
+PREVIOUS_REFINED = [*SESSION21_REFINED, 'mps.surface="threshold"', 'mps.gradient="antisymmetric"',
                     'particles.arrangement="square"']
 # its space potential surface as first built: the paper's zero source and p = 0 sites, no blend
-PREVIOUS_SPP = ['mps.scheme="refined"', 'mps.gradient="antisymmetric"', 'particles.arrangement="square"',
+PREVIOUS_SPP = [*SESSION21_REFINED, 'mps.gradient="antisymmetric"', 'particles.arrangement="square"',
                 'mps.space_potential_source="zero"', 'mps.space_potential_pressure="zero"',
                 "mps.space_potential_blend=[1.0, 1.0]"]
 
@@ -165,17 +166,16 @@ def test_space_potential_divergence_source_quiets_the_tank():
 
 
 def test_refined_preset_meets_the_still_water_targets():
-    """mps.scheme = "refined" as preset (DS, the split gradient, the space potential
-    surface with the extrapolated pressure, the limited divergence source and its blend
-    to the density source; the hexagonal start by particles.arrangement = "auto"): issue
-    12's still-water targets, here over 2-3 s (docs/validation.md gives 4-5 s). The
-    hydrostatic tank's rms speed at most 0.01 m/s and largest 0.05 m/s over 2-3 s, its
-    interior pressure within 2 % rms of rho g (H - y) and the bed probe's range after 1 s
-    within 2 % of rho g H; the floe of floe_at_rest within 1 degree of level and 0.2 d of
-    its heave over 1-3 s. Measured over 4-5 s: 0.0029 m/s, 0.015 m/s, 1.7 %, 0.55 %;
-    0.50 degrees, -0.17 to -0.09 d. Without the blend (the paper's one-sided source at
-    every n* < n0) the interior pressure is 3.0 % and the surface layer stands 0.16 d
-    high."""
+    """mps.scheme = "refined" as preset (DS, the split gradient capped at 2 cm of head, the
+    mixed source, the space potential surface with the extrapolated pressure, the limited
+    divergence source and its blend to the mixed source; the hexagonal start by
+    particles.arrangement = "auto"): issue 12's still-water targets, here over 2-3 s
+    (docs/validation.md gives 4-5 s). The hydrostatic tank's rms speed at most 0.01 m/s
+    and largest 0.05 m/s over 2-3 s, its interior pressure within 2 % rms of
+    rho g (H - y) and the bed probe's range after 1 s within 2 % of rho g H; the floe of
+    floe_at_rest within 1 degree of level and 0.2 d of its heave over 1-3 s. Measured
+    over 4-5 s: 0.0029 m/s, 0.010 m/s, 1.4 %, 1.4 %; 0.49 degrees, -0.16 to -0.05 d (the
+    same from a 1 mm/s start)."""
     from mpsfloe.validation import floe_rest_summary, run_floe_at_rest, still_water_summary
     tank = still_water_summary(run_hydrostatic(0.01, 3.0, ['mps.scheme="refined"']), window_s=1.0, settle_s=1.0)
     assert tank["rms_speed_m_s"] <= 0.01, tank
@@ -189,7 +189,7 @@ def test_refined_preset_meets_the_still_water_targets():
 
 @pytest.fixture(scope="module")
 def dam_break():
-    return run_dam_break(spacing_m=0.01, T_end=3.2)  # L/d = 25, the case's scheme (standard)
+    return run_dam_break(spacing_m=0.01, T_end=3.2)  # L/d = 25, the case's scheme (refined)
 
 
 def test_dam_break_front_against_martin_moyce(dam_break, martin_moyce):
@@ -269,33 +269,33 @@ def test_cli_refuses_existing_run(tmp_path):
 @pytest.fixture(scope="module")
 def impact():
     from mpsfloe.validation import impact_summary, run_dam_break_impact
-    return impact_summary(run_dam_break_impact(0.01, 1.5, 0.02))
+    return impact_summary(run_dam_break_impact(0.01, 1.5, 0.02))     # the case's scheme (refined)
 
 
 def test_dam_break_energy_never_rises(impact):
-    """Kinetic + potential energy of the fluid may only fall (viscosity, collisions, the
+    """Kinetic + potential energy of the fluid may only fall (viscosity, DS, the
     projection, particles leaving the tank): its largest rise above the lowest value so
-    far stays below 0.5 % of the start (the standard scheme, the case's: 0.05-0.14 %,
-    round-off of a chaotic flow moves it; the refined scheme below)."""
+    far stays below 0.5 % of the start (the refined scheme, the case's: 0.16 %, and
+    0.05-0.17 % from eight 0.1 mm/s starts; with the space potential surface's divergence
+    source held at 10 /s in place of 3 /s, a wall jet's deficient particles fed it
+    0.13-0.78 %, a round-off lottery; the standard scheme below)."""
     assert impact["energy_largest_rise"] < 5e-3
     assert impact["energy_end_J_m"] < 0.6 * impact["energy_start_J_m"]   # the surge dissipates
 
 
-def test_refined_dam_break_keeps_its_energy_and_is_no_worse_than_standard(dam_break, martin_moyce):
-    """Issue 12: the refined preset's front no further ahead of Martin & Moyce than the
-    standard scheme's at any point of 0.85 <= T < 1.85 (measured +13.4, +16.9, +15.6,
-    +14.3, +13.3 % against +16.9, +19.5, +17.1, +15.4, +14.4 %), and in the impact tank
-    its energy's largest rise below 0.5 % of the start (measured 0.21 %; with the space
-    potential surface's divergence source unlimited, a splash's or a closing cavity's
-    divergence of hundreds per second gave 20-80 kPa in single particles and rises of
-    0.9-10 %)."""
+def test_refined_dam_break_is_no_worse_than_standard(dam_break, martin_moyce):
+    """Issue 12: the refined scheme's front (the case's) no further ahead of Martin &
+    Moyce than the standard scheme's at any point of 0.85 <= T < 1.85 (measured +13.6,
+    +16.2, +14.5, +12.9, +12.6 % against +16.9, +19.5, +17.1, +15.4, +14.4 %), and the
+    standard scheme's energy in the impact tank never rising by more than 0.5 % of the
+    start either (measured 0.05-0.14 %)."""
     from mpsfloe.validation import impact_summary, run_dam_break_impact
     T = martin_moyce[:, 0]
     early = (T >= 0.85) & (T < 1.85)
-    refined = front_errors(run_dam_break(0.01, 2.0, overrides=['mps.scheme="refined"']), martin_moyce)
-    standard = front_errors(dam_break, martin_moyce)
+    standard = front_errors(run_dam_break(0.01, 2.0, overrides=['mps.scheme="standard"']), martin_moyce)
+    refined = front_errors(dam_break, martin_moyce)
     assert (refined[early] <= standard[early]).all(), (refined[early], standard[early])
-    energy = impact_summary(run_dam_break_impact(0.01, 1.5, 0.02, ['mps.scheme="refined"']))
+    energy = impact_summary(run_dam_break_impact(0.01, 1.5, 0.02, ['mps.scheme="standard"']))
     assert energy["energy_largest_rise"] < 5e-3, energy
 
 

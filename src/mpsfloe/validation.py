@@ -1255,6 +1255,12 @@ SECOND_ORDER_WAVES = {"kh = 0.69 (T = 1.4 s, H = 5.2 cm)": (1.4, 0.052, 5.0, 4),
 SECOND_ORDER_PADDLES = {"order 1": (1, "full"), "order 2, long-wave theory": (2, "long_wave"),
                         "order 2, full theory": (2, "full")}
 
+# the refined preset of session 21 (docs/validation.md): the density source with the
+# standard relaxation, the split gradient capped at 4 cm of head, the divergence source
+# held at 10 /s; its water held a body of specific gravity 1.2 up
+SESSION21_REFINED = ('mps.scheme="refined"', 'mps.source_term="density"', "mps.pressure_relaxation=0.2",
+                     "mps.split_head_m=0.04", "mps.space_potential_divergence_limit_1_s=10.0")
+
 # the sloshing runs of `mpsfloe validate --only sloshing`: label -> (d, overrides)
 SLOSHING_RUNS = {"standard, d = 1 cm": (0.01, ['mps.scheme="standard"']),
                  "standard, d = 0.5 cm": (0.005, ['mps.scheme="standard"']),
@@ -1282,14 +1288,15 @@ def validate_all(out_dir: Path, only=None) -> dict:
         refined = ['mps.scheme="refined"']
         perturbed = [*refined, "particles.start_velocity_noise_m_s=0.001", "particles.seed=3"]
         # the refined preset before session 21: DS and the antisymmetric gradient with the flag
-        previous = [*refined, 'mps.surface="threshold"', 'mps.gradient="antisymmetric"']
+        previous = [*SESSION21_REFINED, 'mps.surface="threshold"', 'mps.gradient="antisymmetric"']
         rows = (("standard", ['mps.scheme="standard"'], True), ("refined", refined, True),
                 ("refined, 1 mm/s start", perturbed, True),
                 ("refined without the blend (the paper's one-sided source at every n* < n0)",
                  [*refined, "mps.space_potential_blend=[1.0, 1.0]"], True),
-                ("the previous refined preset (surface flag, antisymmetric gradient), square lattice",
+                ("the session-21 refined preset (density source, 4 cm cap)", list(SESSION21_REFINED), True),
+                ("the refined preset before session 21 (surface flag, antisymmetric gradient), square lattice",
                  [*previous, 'particles.arrangement="square"'], True),
-                ("the previous refined preset, hexagonal start", [*previous, 'particles.arrangement="hexagonal"'], True))
+                ("the refined preset before session 21, hexagonal start", [*previous, 'particles.arrangement="hexagonal"'], True))
         hydros = {name: run_hydrostatic(0.01, 5.0, over) for name, over, _ in rows}
         floes = {name: run_floe_at_rest(0.01, 5.0, over) for name, over, with_floe in rows if with_floe}
         plot_still_water(hydros, floes, out_dir / "still_water.png")

@@ -88,7 +88,7 @@ class FluidCfg(Strict):
 class MPSCfg(Strict):
     """Model choices. collision, surface, source_term, laplacian and gradient name stages
     of the scheme (scheme.py: STAGES lists the names each accepts); `scheme` is a preset
-    of them (scheme.PRESETS; "standard", the seed's model and the default, or "refined"),
+    of them (scheme.PRESETS: "refined", the default, or "standard", the seed's model),
     and a stage named in the case file overrides its preset.
     split_head_m: the water head rho g h of the cap of gradient = "split"
     (scheme.SplitGradient): the antisymmetric pair form up to that pressure, the
@@ -98,7 +98,7 @@ class MPSCfg(Strict):
     source, linearly between (scheme.SpacePotentialSurface); [1, 1], the paper's, gives
     every n* < n0 the space potential source. space_potential_divergence_limit_1_s: the
     largest |div u*| the "divergence" source answers (it is held there beyond)."""
-    scheme: Literal["standard", "refined"] = "standard"
+    scheme: Literal["standard", "refined"] = "refined"
     radius_number_density_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 2.1
     radius_laplacian_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 3.1
     surface: StrictStr = "threshold"
@@ -125,8 +125,8 @@ class MPSCfg(Strict):
     @classmethod
     def _preset(cls, data):
         from mpsfloe.scheme import PRESETS   # here: scheme.py imports this module
-        if isinstance(data, dict) and data.get("scheme", "standard") in PRESETS:
-            data = {**PRESETS[data.get("scheme", "standard")], **data}
+        if isinstance(data, dict) and data.get("scheme", "refined") in PRESETS:
+            data = {**PRESETS[data.get("scheme", "refined")], **data}
         return data
 
     @model_validator(mode="after")
