@@ -195,9 +195,9 @@ def dam_break():
 def test_dam_break_front_against_martin_moyce(dam_break, martin_moyce):
     """Front Z/L against Martin & Moyce: within 15 % once the flow is free of the release
     (T >= 1.8); at most 22 % ahead for 0.5 <= T < 1.8; never behind by more than 15 %
-    (the standard scheme, the case's, on 2026-12-20: +14.4 to +19.5 % ahead for
-    0.85 <= T < 1.8 and +7.8 to +12.5 % after; the refined scheme +13.4 to +16.9 % and
-    +5.2 to +10.7 %).
+    (the refined scheme, the case's, on 2026-12-21: +12.9 to +16.2 % ahead for
+    0.85 <= T < 1.8 and +4.3 to +12.6 % after; the standard scheme on 2026-12-20 +14.4 to
+    +19.5 % and +7.8 to +12.5 %).
 
     22 %: the Koshizuka lab's reference code runs 14-19 % ahead of the experiment there
     (Z/L = 1.61 at T = 1.06, 1.97 at 1.42, 2.37 at 1.77, run beside this code on the same
@@ -215,8 +215,8 @@ def test_dam_break_front_against_martin_moyce(dam_break, martin_moyce):
 
 def test_dam_break_front_is_the_experiment_released_later(dam_break, martin_moyce):
     """The early gap is a start-time offset: one shift dT of the simulated curve brings
-    every experimental point with T >= 0.8 within 5 % (standard, 2026-12-20: dT = 0.25;
-    refined: dT = 0.215, within 3.0 %). A front that ran too fast or
+    every experimental point with T >= 0.8 within 5 % (refined, 2026-12-21: dT = 0.21,
+    within 3.4 %; standard, 2026-12-20: dT = 0.25). A front that ran too fast or
     too slow, or accelerated wrongly, could not be aligned so (docs/validation.md)."""
     dT, err = release_offset(dam_break, martin_moyce)
     assert 0.0 < dT < 0.5
@@ -313,8 +313,9 @@ def test_linear_paddle_theory_delivers_a_short_crest(tmp_path):
     """wavemaker.theory = "linear" (waves.py eq. L1): one crest of H = 3 cm, T = 0.6 s
     (kh = 2.28, far from a long wave) in the flat solitary_wave tank, d = 1 cm. Linear
     theory fed with the paddle's recorded motion gives H at the paddle, and the MPS crest
-    0.5 m out is at least 75 % of H (measured 85 %; with Goring's law 47 %) and within 25 %
-    of what linear theory gives there (measured +12 %)."""
+    0.5 m out is at least 75 % of H (measured 90 % with the refined scheme, 85 % with the
+    standard one; with Goring's law 47-49 %) and within 25 % of what linear theory gives
+    there (measured +19 %, the standard scheme +12 %)."""
     r = run_short_crest(tmp_path / "crest", "linear")
     assert r["linear_at_paddle_m"] == pytest.approx(0.03, rel=0.03)
     g1 = r["gauges"]["G1"]

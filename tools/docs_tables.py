@@ -56,7 +56,7 @@ def dam_rows(dams: list[dict]) -> list[tuple[str, str, str]]:
         T, e = r["T_ref"], r["rel_error"]
         late = [x for t, x in zip(T, e) if t >= 1.8]
         early = [x for t, x in zip(T, e) if 0.85 <= t < 1.8]
-        out.append((f"L/d = {r['L_over_d']:g}", span(early), span(late),
+        out.append((f"L/d = {r['L_over_d']:g}, {r.get('scheme', 'standard')} scheme", span(early), span(late),
                     f"within {100 * r['rel_error_after_offset_max']:.1f} % at dT = {r['release_offset_T']:g}"))
     return out
 
@@ -211,7 +211,7 @@ def validation_measured(res: dict) -> str:
     T = dams[0]["T_ref"]
     lines += ["| T | " + " | ".join(f"{t:g}" for t in T) + " |", "|---" * (len(T) + 1) + "|"]
     for r in dams:
-        lines.append(f"| L/d = {r['L_over_d']:g} ({r['particles']} particles) | "
+        lines.append(f"| L/d = {r['L_over_d']:g} ({r['particles']} particles, {r.get('scheme', 'standard')} scheme) | "
                      + " | ".join(pct(e) for e in r["rel_error"]) + " |")
     lines.append("")
     depth, paddle_x = wave_depth_m()

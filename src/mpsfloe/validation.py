@@ -1317,6 +1317,7 @@ def validate_all(out_dir: Path, only=None) -> dict:
         for r in dams:
             offset_T, err_after = release_offset(r, reference)
             summary["dam_break"].append({
+                "scheme": load_case("dam_break")[0].mps.scheme,     # the case's (the default)
                 "spacing_m": r.spacing_m, "L_over_d": r.column_width_m / r.spacing_m,
                 "particles": r.particles, "steps": r.steps, "wall_s": r.wall_s,
                 "T_ref": reference[:, 0].tolist(), "rel_error": front_errors(r, reference).tolist(),
@@ -1350,7 +1351,8 @@ def validate_all(out_dir: Path, only=None) -> dict:
                                                              "time.end_time_s=6.0", "output.vtu=false"])
             plot_absorption(absorbing, out_dir / "paddle_absorption.png")
             summary["paddle_absorption"] = {label: paddle_reflection(d) for label, d in absorbing.items()}
-            flumes = (("standard", []), ("standard, no collisions", ['mps.collision="off"']),
+            flumes = (("standard", ['mps.scheme="standard"']),
+                      ("standard, no collisions", ['mps.scheme="standard"', 'mps.collision="off"']),
                       ("refined", ['mps.scheme="refined"']),
                       ("refined, collision = standard (no DS)", ['mps.scheme="refined"', 'mps.collision="standard"']))
             summary["flume"] = {label: run_flume(Path(tmp) / f"flume_{n}", overrides=over)
