@@ -85,10 +85,10 @@ def test_refined_scheme_settles_after_a_perturbation_and_keeps_the_pressure(hydr
     started 1 mm/s rms off rest (the ensembles' perturbation). The start's transient (the
     gaps the hexagonal rows leave at the side walls closing: 0.11 m/s at 0.02 s) dies
     out: over 1-1.5 s its fluid rms speed is at most half of what the standard scheme
-    keeps from the unperturbed lattice over 0.5-1 s (measured 0.0072 against 0.080 m/s;
-    the standard scheme does not settle, 0.11 m/s at 2 s). Its time-averaged interior
-    pressure is within 5 % of rho g (H - y), as the standard scheme's must be (measured
-    -1.7 to +1.4 %)."""
+    keeps from the unperturbed lattice over 0.5-1 s (measured 0.0064 against 0.081 m/s;
+    session 21's preset 0.0072; the standard scheme does not settle, 0.11 m/s at 2 s).
+    Its time-averaged interior pressure is within 5 % of rho g (H - y), as the standard
+    scheme's must be (measured -1.7 to +1.4 %)."""
     refined = run_hydrostatic(spacing_m=0.01, end_time_s=1.5, overrides=[
         'mps.scheme="refined"', "particles.start_velocity_noise_m_s=0.001", "particles.seed=3"])
     def rms_over(res, a, b):
