@@ -1312,12 +1312,13 @@ def validate_all(out_dir: Path, only=None) -> dict:
         summary["impact"] = {k: impact_summary(v) for k, v in impacts.items()}
     if "dam_break" in wanted:
         dams = [run_dam_break(d) for d in (0.01, 0.005)]
+        scheme = load_case("dam_break")[0].mps.scheme                  # the case's (the default)
         plot_dam_break(dams, reference, out_dir / "dam_break_front.png")
         summary["dam_break"] = []
         for r in dams:
             offset_T, err_after = release_offset(r, reference)
             summary["dam_break"].append({
-                "scheme": load_case("dam_break")[0].mps.scheme,     # the case's (the default)
+                "scheme": scheme,
                 "spacing_m": r.spacing_m, "L_over_d": r.column_width_m / r.spacing_m,
                 "particles": r.particles, "steps": r.steps, "wall_s": r.wall_s,
                 "T_ref": reference[:, 0].tolist(), "rel_error": front_errors(r, reference).tolist(),
