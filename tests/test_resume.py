@@ -308,19 +308,32 @@ def test_summary_after_resumes_counts_every_session(tmp_path):
     straight, pieces = tmp_path / "straight", tmp_path / "pieces"
     assert _tiny_run(straight, "--end-time", "0.03") == 0
     assert _tiny_run(pieces) == 0
+
+    def totals(summary):
+        """Wall time and each phase's seconds over every session so far."""
+        steps = summary["steps"]
+        return summary["wall_time_s"], {k: v * steps / 1e3 for k, v in summary["ms_per_step_by_phase"].items()}
+
+    sessions = [totals(json.loads((pieces / "summary.json").read_text()))]
     for end in ("0.02", "0.03"):
         assert main(["run", "--resume", str(pieces), "--quiet", "--no-report", "--end-time", end]) == 0
+        sessions.append(totals(json.loads((pieces / "summary.json").read_text())))
     a, b = (json.loads((d / "summary.json").read_text()) for d in (straight, pieces))
     for key in ("steps", "simulated_time_s", "body_samples", "gauge_samples"):
         assert b[key] == a[key], key
     # every run writes its end state: the end at 0.01 s, off the 0.02 s schedule, is one more
     assert b["snapshots"] == a["snapshots"] + 1
-    # on this 568-particle case the phases are about half of a 3 ms step (the rest is the
-    # driver's: time step, watchdog, outputs); the first two sessions' phase times lost
-    # would leave a third of that
+    # a session adds its time to the ones before it: the wall time and every phase's time
+    # grow from session to session (a session that started its clocks afresh would report
+    # its own time alone, about the previous total's half or third)
+    for (wall0, phases0), (wall1, phases1) in zip(sessions, sessions[1:]):
+        assert wall1 > wall0
+        assert sum(phases1.values()) > sum(phases0.values())
+        for k in phases0:
+            assert phases1[k] >= phases0[k], k
     for s in (a, b):
         phases = sum(s["ms_per_step_by_phase"].values())
-        assert 0.3 * s["ms_per_step"] < phases <= s["ms_per_step"] * 1.001
+        assert 0.0 < phases <= s["ms_per_step"] * 1.001
     assert b["neighbor_list_builds"] >= a["neighbor_list_builds"]   # not the last session's alone
     assert b["preconditioner_builds"] >= a["preconditioner_builds"]
 
