@@ -73,13 +73,12 @@ def test_inflow_profile_converts_particles_with_their_layer_speed():
 
 @pytest.fixture(scope="module")
 def solitary_run(tmp_path_factory):
-    """The paddle's checks run with the standard scheme, the one their 10 % was set for:
-    its crest 1-2 m out is -8 to +5 % off H in four runs that differ in a 0.1 mm/s start.
-    The refined scheme, the case's default, makes a crest 3-4 % lower there on average
-    (0 to -11 % in four runs), a shortfall docs/validation.md ("The refined preset")
-    reports and issue 14 (waves as asked) has open."""
+    """The built-in solitary_wave case as it stands: the refined scheme with the wave
+    cases' cap of one particle spacing, from the square lattice. Its crest 1-2 m out was
+    -5.3 to +1.7 % off H in four runs that differ in a 0.1 mm/s start (the standard
+    scheme: -8 to +5 %; docs/validation.md, "The wave cases' cap")."""
     out = tmp_path_factory.mktemp("solitary")
-    run_case("solitary_wave", out, ['mps.scheme="standard"'])
+    run_case("solitary_wave", out)
     return out
 
 
@@ -102,11 +101,18 @@ def test_solitary_paddle_stroke_and_outputs(solitary_run):
     p = read_csv(solitary_run / "paddle.csv")
     assert p["displacement_m"][-1] == pytest.approx(math.sqrt(16 * 0.06 * 0.2 / 3), rel=3e-3)
     assert (p["force_N_per_m"][1:] > 0).all()    # (no pressure is solved before the first step)
-    # the push on the paddle at rest is the hydrostatic rho g h^2 / 2 within 3 % (the
-    # claim of docs/validation.md; measured +2.4 %)
-    assert p["force_N_per_m"][1] == pytest.approx(1000 * 9.81 * 0.2 ** 2 / 2, rel=0.03)
     g = read_csv(solitary_run / "gauges.csv")
     assert set(g) >= {"time_s", "gauge", "x_m", "y_m", "eta_m", "pressure_Pa"}
+
+
+def test_paddle_push_at_rest_is_hydrostatic_with_the_standard_scheme(tmp_path):
+    """The push on the paddle at rest, its first sample, is rho g h^2 / 2 within 3 % with
+    the standard scheme (the claim of docs/validation.md; measured +2.4 %). The refined
+    scheme's first sample reads 0.918 of it: its pressure builds up from rest over the
+    first steps (0.96 and 0.98 of it at the next two samples, the paddle already moving)."""
+    run_case("solitary_wave", tmp_path, ['mps.scheme="standard"', "time.end_time_s=0.02", "output.vtu=false"])
+    p = read_csv(tmp_path / "paddle.csv")
+    assert p["force_N_per_m"][1] == pytest.approx(1000 * 9.81 * 0.2 ** 2 / 2, rel=0.03)
 
 
 def test_cnoidal_single_wave_height_and_stroke(tmp_path):

@@ -162,12 +162,31 @@ def test_validate_offers_every_validation():
 
 @pytest.mark.parametrize("override, words", [
     ("mps.split_head_m=0.0", ["mps.split_head_m", "greater than 0"]),
+    ("mps.split_head_d=-1.0", ["mps.split_head_d", "greater than 0"]),
     ('mps.gradient="spilt"', ["mps.gradient", "'split'"]),
 ])
 def test_bad_gradient_keys_name_the_key(override, words):
     with pytest.raises(CaseError) as err:
         load_case("dam_break", [override])
     assert all(w in str(err.value) for w in words)
+
+
+def test_split_head_in_spacings_scales_with_the_spacing():
+    """mps.split_head_d gives the split gradient's cap in particle spacings (the wave
+    cases' 1.0): rho g h with h = split_head_d d at any d, in place of split_head_m; both
+    given is refused with both names."""
+    from mpsfloe.config import run_setup
+    from mpsfloe.model import Model
+    from mpsfloe.scheme import SplitGradient, split_head_m
+    for d in (0.01, 0.02):
+        case = load_case("dam_break", ["mps.split_head_d=1.5", f"particles.spacing_m={d}"])[0]
+        assert split_head_m(case) == pytest.approx(1.5 * d, rel=1e-12)
+        assert SplitGradient.from_case(case, Model.from_case(case)).cap_Pa == pytest.approx(1000 * 9.81 * 1.5 * d)
+        assert run_setup(case.model_dump(mode="json")) is not None                    # its case.json reads back
+    assert split_head_m(load_case("dam_break")[0]) == 0.02                       # the preset's, in metres
+    with pytest.raises(CaseError) as err:
+        load_case("dam_break", ["mps.split_head_m=0.02", "mps.split_head_d=1.0"])
+    assert "mps.split_head_m" in str(err.value) and "mps.split_head_d" in str(err.value)
 
 
 def test_second_order_theory_is_named_and_checked():

@@ -406,11 +406,19 @@ class AntisymmetricGradient(DifferenceGradient):
         return -s.pressure_Pa   # no SPP term (SpacePotentialSurface)
 
 
+def split_head_m(case) -> float:
+    """The split gradient's cap as a water head (m): mps.split_head_d particle spacings
+    where the case gives it (mps.split_head_m is then None), else mps.split_head_m."""
+    if case.mps.split_head_d is not None:
+        return case.mps.split_head_d * case.particles.spacing_m
+    return case.mps.split_head_m
+
+
 class SplitGradient:
     """The antisymmetric form up to a cap, the corrected difference form above it
     (kernels/operators.gradient_split): <grad p>_i = D/n0 sum_j (q_i + q_j) r_ij w_ij / r^2
     + C_i sum_j (e_j - e_i) r_ij w_ij / r^2 with q = min(p, P), e = p - q, and the cap
-    P = rho g h_split, h_split = mps.split_head_m (a water head). The antisymmetric form's
+    P = rho g h_split, h_split = split_head_m(case) (a water head). The antisymmetric form's
     p_i part is a stiffness in proportion to the pressure that makes a standing wave 18 %
     too fast (AntisymmetricGradient); capped, it is that of the water within h_split of the
     surface, and the deeper pressure's gradient comes from the consistent difference form
@@ -426,7 +434,7 @@ class SplitGradient:
 
     @classmethod
     def from_case(cls, case, model: Model):
-        return cls(model, case.fluid.density_kg_m3 * case.fluid.gravity_m_s2 * case.mps.split_head_m)
+        return cls(model, case.fluid.density_kg_m3 * case.fluid.gravity_m_s2 * split_head_m(case))
 
     def gradient(self, s, role, nlist, virtual: SpacePotential | None = None) -> np.ndarray:
         """The pressure gradient of every particle (no space potential term, as

@@ -1264,7 +1264,9 @@ SESSION21_REFINED = ('mps.scheme="refined"', 'mps.source_term="density"', "mps.p
 # the sloshing runs of `mpsfloe validate --only sloshing`: label -> (d, overrides)
 SLOSHING_RUNS = {"standard, d = 1 cm": (0.01, ['mps.scheme="standard"']),
                  "standard, d = 0.5 cm": (0.005, ['mps.scheme="standard"']),
-                 "refined, d = 1 cm": (0.01, ['mps.scheme="refined"'])}
+                 "refined, d = 1 cm": (0.01, ['mps.scheme="refined"']),
+                 "refined, the wave cases' 1 cm cap and square start, d = 1 cm":
+                     (0.01, ['mps.scheme="refined"', "mps.split_head_m=0.01", 'particles.arrangement="square"'])}
 
 
 def validate_all(out_dir: Path, only=None) -> dict:
@@ -1355,7 +1357,7 @@ def validate_all(out_dir: Path, only=None) -> dict:
             flumes = (("standard", ['mps.scheme="standard"']),
                       ("standard, no collisions", ['mps.scheme="standard"', 'mps.collision="off"']),
                       ("refined", ['mps.scheme="refined"']),
-                      ("refined, collision = standard (no DS)", ['mps.scheme="refined"', 'mps.collision="standard"']))
+                      ("refined, the preset's 2 cm cap", ['mps.scheme="refined"', "mps.split_head_d=2.0"]))
             summary["flume"] = {label: run_flume(Path(tmp) / f"flume_{n}", overrides=over)
                                 for n, (label, over) in enumerate(flumes)}
             summary["paddle_theory"] = {th: run_short_crest(Path(tmp) / f"crest_{th}", th)

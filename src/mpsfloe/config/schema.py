@@ -92,7 +92,10 @@ class MPSCfg(Strict):
     and a stage named in the case file overrides its preset.
     split_head_m: the water head rho g h of the cap of gradient = "split"
     (scheme.SplitGradient): the antisymmetric pair form up to that pressure, the
-    corrected difference form above it.
+    corrected difference form above it. split_head_d: the same head as a multiple of the
+    particle spacing, in its place (the cap's stiffness holds the water still only down
+    to about one spacing, and it damps a wave in proportion to the head; the wave cases
+    give 1.0); give one of the two (where split_head_d is given, split_head_m is None).
     space_potential_blend = [lo, hi] (surface = "spp"): a deficient particle with
     n*/n0 <= lo takes space_potential_source, one with n*/n0 >= hi the scheme's own
     source, linearly between (scheme.SpacePotentialSurface); [1, 1], the paper's, gives
@@ -116,7 +119,8 @@ class MPSCfg(Strict):
     negative_pressure: Literal["clamp", "keep"] = "clamp"
     gradient: StrictStr = "min_pressure"
     gradient_correction: Literal["none", "matrix"] = "none"
-    split_head_m: Annotated[float, Field(strict=True, gt=0, le=10, allow_inf_nan=False)] = 0.04
+    split_head_m: Annotated[float, Field(strict=True, gt=0, le=10, allow_inf_nan=False)] | None = 0.04
+    split_head_d: Annotated[float, Field(strict=True, gt=0, le=100, allow_inf_nan=False)] | None = None
     collision: StrictStr = "standard"
     collision_distance_d: Annotated[float, Field(strict=True, gt=0, lt=1)] = 0.5
     restitution: Annotated[float, Field(strict=True, ge=0, le=1)] = 0.2
@@ -125,8 +129,14 @@ class MPSCfg(Strict):
     @classmethod
     def _preset(cls, data):
         from mpsfloe.scheme import PRESETS   # here: scheme.py imports this module
-        if isinstance(data, dict) and data.get("scheme", "refined") in PRESETS:
+        if not isinstance(data, dict):
+            return data
+        if data.get("split_head_m") is not None and data.get("split_head_d") is not None:
+            raise ValueError("mps.split_head_m and mps.split_head_d both give the split gradient's cap; give one")
+        if data.get("scheme", "refined") in PRESETS:
             data = {**PRESETS[data.get("scheme", "refined")], **data}
+        if data.get("split_head_d") is not None:
+            data["split_head_m"] = None          # the head in spacings sets the cap
         return data
 
     @model_validator(mode="after")
