@@ -134,9 +134,10 @@ def test_an_absorbing_paddle_lets_the_returning_wave_out(tmp_path):
     from the end wall and reaches the paddle at about 4.2 s; the absorbing paddle moves
     back with it, so the crest it sends out again is at most a fifth of the returning one
     at G3 and G4 (validation.paddle_reflection: means over 0.6 s about each crest's
-    arrival). Measured at d = 2 cm 0.09 and 0.14, at d = 1 cm 0.10 and 0.11; a paddle
-    that does not absorb sends out 0.92 and 0.94 of it (d = 1 cm). The crest it makes is
-    the asked one: at G1 within 10 % of H."""
+    arrival). Measured at d = 2 cm 0.09 and 0.14 (the case's cap of one spacing is the
+    2 cm it had before), at d = 1 cm -0.03 and -0.02 (0.10 and 0.11 under the 2 cm cap); a
+    paddle that does not absorb sends out 0.91 and 0.92 of it (d = 1 cm). The crest it
+    makes is the asked one: at G1 within 10 % of H."""
     from mpsfloe.validation import paddle_reflection
     run_case("solitary_wave", tmp_path, ["wavemaker.absorption=true", "particles.spacing_m=0.02",
                                          "time.end_time_s=5.8", "output.vtu=false"])

@@ -313,9 +313,10 @@ def test_linear_paddle_theory_delivers_a_short_crest(tmp_path):
     """wavemaker.theory = "linear" (waves.py eq. L1): one crest of H = 3 cm, T = 0.6 s
     (kh = 2.28, far from a long wave) in the flat solitary_wave tank, d = 1 cm. Linear
     theory fed with the paddle's recorded motion gives H at the paddle, and the MPS crest
-    0.5 m out is at least 75 % of H (measured 90 % with the refined scheme, 85 % with the
-    standard one; with Goring's law 47-49 %) and within 25 % of what linear theory gives
-    there (measured +19 %, the standard scheme +12 %)."""
+    0.5 m out is at least 75 % of H (measured 85 % with the refined scheme and the wave
+    cases' cap of one spacing, 90 % under the 2 cm cap, 85 % with the standard scheme;
+    with Goring's law 47-49 %) and within 25 % of what linear theory gives there (measured
+    +12 %; under the 2 cm cap +19 %, the standard scheme +12 %)."""
     r = run_short_crest(tmp_path / "crest", "linear")
     assert r["linear_at_paddle_m"] == pytest.approx(0.03, rel=0.03)
     g1 = r["gauges"]["G1"]
