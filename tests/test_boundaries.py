@@ -101,6 +101,13 @@ def test_solitary_paddle_stroke_and_outputs(solitary_run):
     p = read_csv(solitary_run / "paddle.csv")
     assert p["displacement_m"][-1] == pytest.approx(math.sqrt(16 * 0.06 * 0.2 / 3), rel=3e-3)
     assert (p["force_N_per_m"][1:] > 0).all()    # (no pressure is solved before the first step)
+    # the push on the paddle at rest (its mean over 0.03-0.1 s, while it has moved less
+    # than 0.2 mm) is the hydrostatic rho g h^2 / 2 within 3 % (the claim of
+    # docs/validation.md; measured -1.5 to -2.3 % in four runs; the first sample, at
+    # 0.01 s, is the start's transient, checked with the standard scheme below)
+    early = (p["time_s"] >= 0.03 - 1e-9) & (p["time_s"] <= 0.1 + 1e-9)
+    assert early.sum() >= 5 and p["displacement_m"][early].max() < 2e-4
+    assert p["force_N_per_m"][early].mean() == pytest.approx(1000 * 9.81 * 0.2 ** 2 / 2, rel=0.03)
     g = read_csv(solitary_run / "gauges.csv")
     assert set(g) >= {"time_s", "gauge", "x_m", "y_m", "eta_m", "pressure_Pa"}
 

@@ -1265,8 +1265,8 @@ SESSION21_REFINED = ('mps.scheme="refined"', 'mps.source_term="density"', "mps.p
 SLOSHING_RUNS = {"standard, d = 1 cm": (0.01, ['mps.scheme="standard"']),
                  "standard, d = 0.5 cm": (0.005, ['mps.scheme="standard"']),
                  "refined, d = 1 cm": (0.01, ['mps.scheme="refined"']),
-                 "refined, the wave cases' 1 cm cap and square start, d = 1 cm":
-                     (0.01, ['mps.scheme="refined"', "mps.split_head_m=0.01", 'particles.arrangement="square"'])}
+                 "refined, the wave cases' cap of one spacing and square start, d = 1 cm":
+                     (0.01, ['mps.scheme="refined"', "mps.split_head_d=1.0", 'particles.arrangement="square"'])}
 
 
 def validate_all(out_dir: Path, only=None) -> dict:
