@@ -164,6 +164,7 @@ def test_validate_offers_every_validation():
     ("mps.split_head_m=0.0", ["mps.split_head_m", "greater than 0"]),
     ("mps.split_head_d=-1.0", ["mps.split_head_d", "greater than 0"]),
     ('mps.gradient="spilt"', ["mps.gradient", "'split'"]),
+    ('mps.split_pair_matrix="matrix"', ["mps.split_pair_matrix", "'corrected'"]),
 ])
 def test_bad_gradient_keys_name_the_key(override, words):
     with pytest.raises(CaseError) as err:
@@ -187,6 +188,22 @@ def test_split_head_in_spacings_scales_with_the_spacing():
     with pytest.raises(CaseError) as err:
         load_case("dam_break", ["mps.split_head_m=0.02", "mps.split_head_d=1.0"])
     assert "mps.split_head_m" in str(err.value) and "mps.split_head_d" in str(err.value)
+
+
+def test_the_wave_cases_take_the_corrected_pair_form():
+    """The split gradient's pair form: the preset's plain 2/n0 in every case but the four
+    wave cases, which give the pair's mean corrective matrix and a cap of two spacings;
+    the stage takes the kernel the option names."""
+    from mpsfloe.model import Model
+    from mpsfloe.scheme import SplitGradient
+    for name in ("dam_break", "hydrostatic", "floe_at_rest", "channel_current", "sloshing"):
+        assert load_case(name)[0].mps.split_pair_matrix == "plain", name
+    for name in ("solitary_wave", "wave_flume", "tank_spilling", "tank_plunging"):
+        case = load_case(name)[0]
+        assert (case.mps.split_pair_matrix, case.mps.split_head_d) == ("corrected", 2.0), name
+        assert SplitGradient.from_case(case, Model.from_case(case)).paired
+    case = load_case("wave_flume", ['mps.split_pair_matrix="plain"'])[0]
+    assert not SplitGradient.from_case(case, Model.from_case(case)).paired
 
 
 def test_second_order_theory_is_named_and_checked():

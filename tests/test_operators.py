@@ -179,11 +179,12 @@ def test_antisymmetric_gradient_of_a_hydrostatic_lattice_is_rho_g():
     assert np.abs(g[c] - minima_term[c]).max() < 1e-9 * 9810.0      # the cancellation
 
 
-def _split(pos, p, nl, d, n0, kind, head_m):
-    """The split gradient stage as the run calls it (scheme.SplitGradient)."""
+def _split(pos, p, nl, d, n0, kind, head_m, paired=False):
+    """The split gradient stage as the run calls it (scheme.SplitGradient); paired: its
+    pair form with the pair's mean corrective matrix (mps.split_pair_matrix = "corrected")."""
     from types import SimpleNamespace
     from mpsfloe.scheme import SplitGradient
-    stage = SplitGradient(SimpleNamespace(re_nd_m=2.1 * d, n0_nd=n0), 1000.0 * 9.81 * head_m)
+    stage = SplitGradient(SimpleNamespace(re_nd_m=2.1 * d, n0_nd=n0), 1000.0 * 9.81 * head_m, paired)
     return stage.gradient(SimpleNamespace(pos_m=pos, pressure_Pa=p, kind=kind), roles(kind), nl)
 
 
@@ -237,6 +238,37 @@ def test_split_gradient_of_a_hydrostatic_lattice_is_rho_g():
     ratio = g[column, 1] / -9810.0
     assert np.abs(ratio[(depth_d >= 1) & (depth_d <= 10)] - 1.0).max() < 1e-9
     assert ratio[depth_d == 0][0] == pytest.approx(0.5, abs=0.01)
+
+
+def test_paired_split_gradient_is_exact_on_a_strained_lattice_and_antisymmetric():
+    """The split gradient's pair form with the pair's mean corrective matrix
+    (split_pair_matrix = "corrected"): on a uniformly strained lattice (a shear of 0.15
+    and stretches of +10 % and -8 %) the gradient of a linear pressure, all of it under
+    the cap, is exact to round-off at every particle whose whole neighbourhood is
+    lattice, where the plain pair form (2/n0 in place of the matrix) is off by more than
+    5 %; on a shaken lattice with a body patch its pair forces still sum to zero."""
+    from mpsfloe.state import BODY
+    d = 0.01
+    pos, c, nl = _lattice(d)
+    strain = np.array([[1.10, 0.15], [0.0, 0.92]])
+    pos = (pos - pos[c]) @ strain.T + pos[c]
+    nl = NeighborList(pos.min(axis=0) - d, np.ptp(pos, axis=0) + 2 * d, 3.7 * d, 0.6 * d)
+    nl.build(pos)
+    kind = np.full(len(pos), FLUID, np.int8)
+    n0, _ = lattice_constants(2.1)
+    slope = np.array([300.0, -9810.0])
+    p = 5000.0 + (pos - pos[c]) @ slope
+    interior = np.hypot(*(pos - pos[c]).T) < 0.06
+    paired = _split(pos, p, nl, d, n0, kind, 10.0, paired=True)     # cap above every p
+    plain = _split(pos, p, nl, d, n0, kind, 10.0)
+    assert np.abs(paired[interior] - slope).max() < 1e-9 * 9810.0
+    assert np.abs(plain[interior] - slope).max() > 0.05 * 9810.0
+    pos, nl, rng = _shaken_lattice(d, 7)
+    kind = np.full(len(pos), FLUID, np.int8)
+    kind[np.hypot(pos[:, 0] - 0.25, pos[:, 1] - 0.15) < 3 * d] = BODY
+    p = 1000.0 + 200.0 * rng.normal(size=len(pos))
+    g = _split(pos, p, nl, d, n0, kind, 1.0, paired=True)
+    assert np.abs(g.sum(axis=0)).max() < 1e-12 * np.abs(g).max()
 
 
 @pytest.mark.parametrize("model", [0, 1])

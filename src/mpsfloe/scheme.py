@@ -31,7 +31,7 @@ import numpy as np
 from mpsfloe.kernels.collision import collide, dynamic_stabilisation
 from mpsfloe.kernels.operators import (LAPLACIAN_HIGHER_ORDER, LAPLACIAN_STANDARD,
                                        divergence_vector, gradient_from_minimum, gradient_scalar,
-                                       gradient_split,
+                                       gradient_split, gradient_split_paired,
                                        lattice_laplacian_density,
                                        number_density_rate, space_potential_extrapolated,
                                        space_potential_particles,
@@ -425,20 +425,30 @@ class SplitGradient:
     (the corrective matrix of Khayyer & Gotoh 2011, for fluid rows only). Pair forces are
     exactly opposite, between the fluid and the floating bodies too, where both pressures
     are below the cap (a floe whose draft is less than h_split); the excess part is not a
-    pair force. docs/validation.md, "Sloshing", has what it gains and costs."""
+    pair force. docs/validation.md, "Sloshing", has what it gains and costs.
+    paired (mps.split_pair_matrix = "corrected"): the pair form normalised by the pair's
+    mean corrective matrix (C_i + C_j)/2 in place of D/n0 (gradient_split_paired): still
+    exactly antisymmetric, and exact for a linear q on a strained arrangement, where the
+    plain form is off by the strain times grad q (the spurious elastic force that made a
+    standing wave fast and damped it; docs/validation.md, "The pair form's matrix")."""
 
-    def __init__(self, model: Model, cap_Pa: float):
+    def __init__(self, model: Model, cap_Pa: float, paired: bool = False):
         self.re_m = model.re_nd_m
         self.n0 = model.n0_nd
         self.cap_Pa = cap_Pa
+        self.paired = paired
 
     @classmethod
     def from_case(cls, case, model: Model):
-        return cls(model, case.fluid.density_kg_m3 * case.fluid.gravity_m_s2 * split_head_m(case))
+        return cls(model, case.fluid.density_kg_m3 * case.fluid.gravity_m_s2 * split_head_m(case),
+                   case.mps.split_pair_matrix == "corrected")
 
     def gradient(self, s, role, nlist, virtual: SpacePotential | None = None) -> np.ndarray:
         """The pressure gradient of every particle (no space potential term, as
         AntisymmetricGradient)."""
+        if self.paired:
+            return gradient_split_paired(s.pos_m, s.pressure_Pa, self.cap_Pa, nlist.near.ptr, nlist.near.idx,
+                                         self.re_m, self.n0, role, s.kind == FLUID)
         return gradient_split(s.pos_m, s.pressure_Pa, self.cap_Pa, nlist.near.ptr, nlist.near.idx, self.re_m,
                               self.n0, role, s.kind == FLUID)
 

@@ -96,6 +96,11 @@ class MPSCfg(Strict):
     particle spacing, in its place (the cap's stiffness holds the water still only down
     to about one spacing, and it damps a wave in proportion to the head; the wave cases
     give 1.0); give one of the two (where split_head_d is given, split_head_m is None).
+    split_pair_matrix: the normalisation of the split gradient's pair form, "plain"
+    (2/n0, the antisymmetric form's) or "corrected" (the pair's mean corrective matrix
+    (C_i + C_j)/2: still exactly antisymmetric, and exact for a linear pressure on a
+    strained arrangement, so a moving lattice no longer feels a force of its strain times
+    rho g; kernels/operators.gradient_split_paired). The wave cases give "corrected".
     space_potential_blend = [lo, hi] (surface = "spp"): a deficient particle with
     n*/n0 <= lo takes space_potential_source, one with n*/n0 >= hi the scheme's own
     source, linearly between (scheme.SpacePotentialSurface); [1, 1], the paper's, gives
@@ -121,6 +126,7 @@ class MPSCfg(Strict):
     gradient_correction: Literal["none", "matrix"] = "none"
     split_head_m: Annotated[float, Field(strict=True, gt=0, le=10, allow_inf_nan=False)] | None = 0.04
     split_head_d: Annotated[float, Field(strict=True, gt=0, le=100, allow_inf_nan=False)] | None = None
+    split_pair_matrix: Literal["plain", "corrected"] = "plain"
     collision: StrictStr = "standard"
     collision_distance_d: Annotated[float, Field(strict=True, gt=0, lt=1)] = 0.5
     restitution: Annotated[float, Field(strict=True, ge=0, le=1)] = 0.2

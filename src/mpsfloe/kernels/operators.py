@@ -451,3 +451,79 @@ def number_density_rate(pos_m, vel_m_s, ptr, idx, re_m, role):
             s -= re_m * ((vel_m_s[j, 0] - vel_m_s[i, 0]) * dx + (vel_m_s[j, 1] - vel_m_s[i, 1]) * dy) / (r2 * r)
         out[i] = s
     return out
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
+def corrective_matrices(pos_m, ptr, idx, re_m, n0, role, corrected_rows):
+    """M_i as (xx, xy, yy): the corrective matrix C_i = (sum_j w_ij r_ij (x) r_ij / r^2)^-1
+    over the GRADIENT-role neighbours where corrected_rows[i] and the neighbourhood is not
+    too one-sided (as in gradient_scalar), else the plain model's (2/n0) I."""
+    n = pos_m.shape[0]
+    out = np.empty((n, 3))
+    for i in prange(n):
+        mxx = 0.0
+        mxy = 0.0
+        myy = 0.0
+        if corrected_rows[i]:
+            for k in range(ptr[i], ptr[i + 1]):
+                j = idx[k]
+                if (role[j] & GRADIENT) == 0:
+                    continue
+                dx = pos_m[j, 0] - pos_m[i, 0]
+                dy = pos_m[j, 1] - pos_m[i, 1]
+                r2 = dx * dx + dy * dy
+                w = weight(np.sqrt(r2), re_m)
+                if w == 0.0:
+                    continue
+                mxx += w * dx * dx / r2
+                mxy += w * dx * dy / r2
+                myy += w * dy * dy / r2
+        det = mxx * myy - mxy * mxy
+        if corrected_rows[i] and det > 0.25 * (0.5 * n0) ** 2:
+            out[i, 0] = myy / det
+            out[i, 1] = -mxy / det
+            out[i, 2] = mxx / det
+        else:
+            out[i, 0] = 2.0 / n0
+            out[i, 1] = 0.0
+            out[i, 2] = 2.0 / n0
+    return out
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
+def gradient_split_paired(pos_m, p, cap_Pa, ptr, idx, re_m, n0, role, corrected_rows):
+    """gradient_split with the pair form's normalisation corrected as well:
+    <grad p>_i = sum_j (M_i + M_j)/2 (q_i + q_j) r_ij w_ij / r^2
+               + C_i sum_j (e_j - e_i) r_ij w_ij / r^2,
+    M the corrective matrices (corrective_matrices). The pair term is still exactly
+    antisymmetric (its matrix is the pair's mean), and on a uniformly strained
+    arrangement (M_i = M_j) it is M sum_j (q_j - q_i) r w / r^2, exact for a linear q,
+    plus 2 q_i M sum_j r w / r^2, zero there: the plain pair form's first-order error
+    under strain, (M - 2/n0 I) sum_j (q_j - q_i) r w / r^2 ~ strain x grad q, is gone."""
+    q = np.minimum(p, cap_Pa)
+    excess = p - q
+    m = corrective_matrices(pos_m, ptr, idx, re_m, n0, role, corrected_rows)
+    n = pos_m.shape[0]
+    out = np.zeros((n, 2))
+    for i in prange(n):
+        ax = 0.0
+        ay = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if (role[j] & GRADIENT) == 0:
+                continue
+            dx = pos_m[j, 0] - pos_m[i, 0]
+            dy = pos_m[j, 1] - pos_m[i, 1]
+            r2 = dx * dx + dy * dy
+            w = weight(np.sqrt(r2), re_m)
+            if w == 0.0:
+                continue
+            f = (q[i] + q[j]) * w / r2
+            fx = f * dx
+            fy = f * dy
+            ax += 0.5 * ((m[i, 0] + m[j, 0]) * fx + (m[i, 1] + m[j, 1]) * fy)
+            ay += 0.5 * ((m[i, 1] + m[j, 1]) * fx + (m[i, 2] + m[j, 2]) * fy)
+        bx, by = _gradient_row(pos_m, excess, excess[i], ptr, idx, re_m, n0, role, corrected_rows[i], i)
+        out[i, 0] = ax + bx
+        out[i, 1] = ay + by
+    return out
