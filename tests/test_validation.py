@@ -4,6 +4,7 @@ import json
 import numpy as np
 import pytest
 
+from mpsfloe import waves
 from mpsfloe.validation import (SESSION21_REFINED, front_errors, release_offset, run_dam_break, run_hydrostatic,
                                 run_short_crest, run_sloshing)
 
@@ -313,15 +314,19 @@ def test_linear_paddle_theory_delivers_a_short_crest(tmp_path):
     """wavemaker.theory = "linear" (waves.py eq. L1): one crest of H = 3 cm, T = 0.6 s
     (kh = 2.28, far from a long wave) in the flat solitary_wave tank, d = 1 cm. Linear
     theory fed with the paddle's recorded motion gives H at the paddle, and the MPS crest
-    0.5 m out is at least 75 % of H (measured 85 % with the refined scheme and the wave
-    cases' cap of one spacing, 90 % under the 2 cm cap, 85 % with the standard scheme;
-    with Goring's law 47-49 %) and within 25 % of what linear theory gives there (measured
-    +12 %; under the 2 cm cap +19 %, the standard scheme +12 %)."""
+    0.5 m out is at least 75 % of H (measured 94 % with the wave cases' corrected pair
+    form, session 27; 85 % under session 26's plain form and a 1 cm cap, 85 % with the
+    standard scheme; with Goring's law 47-49 %) and within 15 % of the crest of a
+    second-order Stokes wave whose first harmonic is linear theory's crest there (eq. S2:
+    +14 % on linear theory at kh = 2.28; measured +9 %; the plain form -2 %, the standard
+    scheme -2 %, a crest the scheme had damped)."""
     r = run_short_crest(tmp_path / "crest", "linear")
     assert r["linear_at_paddle_m"] == pytest.approx(0.03, rel=0.03)
     g1 = r["gauges"]["G1"]
     assert g1["crest_m"] >= 0.75 * 0.03, g1
-    assert abs(g1["crest_m"] / g1["linear_m"] - 1.0) < 0.25, g1
+    k = waves.linear_wavenumber(0.6, 0.2)
+    second_order_crest = g1["linear_m"] + waves.stokes_bound_second_m(2 * g1["linear_m"], k, 0.2)
+    assert abs(g1["crest_m"] / second_order_crest - 1.0) < 0.15, g1
 
 
 def test_sloshing_mode_has_linear_theorys_period_and_never_grows(tmp_path):

@@ -476,7 +476,11 @@ def test_flume_harmonics_of_a_synthetic_record(tmp_path):
     """validation.flume_harmonics on a record made by hand: an incident wave of 0.6 H
     with a second harmonic of 0.1 H, and a reflected one of 0.12 of the incident, at the
     flume's four gauges (B a quarter wavelength beyond A): the first and second harmonics
-    at each gauge, the incident height and the reflection coefficient come back to 1e-3."""
+    at each gauge, the incident height and the reflection coefficient come back to 1e-3.
+    The window opens when the end of the paddle's two-period ramp reaches D (2.2 m from
+    the paddle) at the group velocity, 0.93 m/s: at 4.37 s, 4.4 s rounded up to the
+    gauges' sampling; a record that ends before the
+    window's five periods do is refused."""
     import csv
     import json
     from mpsfloe.validation import FLUME_GAUGES, flume_harmonics
@@ -484,9 +488,9 @@ def test_flume_harmonics_of_a_synthetic_record(tmp_path):
     k = waves.linear_wavenumber(T, h)
     omega = 2 * math.pi / T
     x = dict(zip(FLUME_GAUGES, (1.0, 1.0 + 0.5 * math.pi / k, 2.0, 2.5)))
-    (tmp_path / "case.json").write_text(json.dumps({"wavemaker": {"depth_m": h}, "particles": {"spacing_m": 0.01},
-                                                    "mps": {"scheme": "standard"}}))
-    t = np.arange(0.0, 9.0, 0.01)
+    (tmp_path / "case.json").write_text(json.dumps({"wavemaker": {"depth_m": h, "x_m": 0.3, "ramp_periods": 2.0},
+                                                    "particles": {"spacing_m": 0.01}, "mps": {"scheme": "standard"}}))
+    t = np.arange(0.0, 9.5, 0.01)
     with open(tmp_path / "gauges.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["time_s", "gauge", "x_m", "eta_m"])
@@ -496,10 +500,14 @@ def test_flume_harmonics_of_a_synthetic_record(tmp_path):
                        + 0.05 * H * math.cos(2 * omega * tt - 0.3))
                 w.writerow([f"{tt:.2f}", name, xx, eta])
     r = flume_harmonics(tmp_path, H, T)
+    assert 0 <= r["window_s"][0] - (2.0 + 2.2 / waves.group_velocity_m_s(T, h)) < 0.1
+    assert r["window_s"][0] == pytest.approx(4.4, abs=1e-9)
     assert r["incident"] == pytest.approx(0.6, abs=1e-3) and r["reflection"] == pytest.approx(0.12, abs=1e-3)
     for g in r["gauges"].values():
         assert g["second"] == pytest.approx(0.1, abs=1e-3)
         assert 0.6 * 0.88 - 1e-3 <= g["first"] <= 0.6 * 1.12 + 1e-3   # incident +- reflected
+    with pytest.raises(ValueError, match="before the window"):
+        flume_harmonics(tmp_path, H, T, periods=6)
 
 
 def test_sloshing_decay_of_a_synthetic_record(tmp_path):

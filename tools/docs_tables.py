@@ -336,10 +336,11 @@ def flume_table(res: dict) -> str:
              "the first harmonic's height at each gauge as a share of H (the second harmonic's in brackets), "
              "and the incident height and reflection coefficient from A and B:", "",
              "| scheme | " + " | ".join(f"{n} ({v['x_m']:.2f} m)" for n, v in first["gauges"].items())
-             + " | incident | reflection |", "|---" * (len(names) + 3) + "|"]
+             + " | incident | reflection | gauges within 5 % of H |", "|---" * (len(names) + 4) + "|"]
     for label, r in runs.items():
+        within = [n for n, v in r["gauges"].items() if abs(v["first"] - 1.0) <= 0.05]
         lines.append(f"| {label} | " + " | ".join(f"{v['first']:.2f} ({v['second']:.2f})" for v in r["gauges"].values())
-                     + f" | {r['incident']:.2f} | {r['reflection']:.2f} |")
+                     + f" | {r['incident']:.2f} | {r['reflection']:.2f} | {', '.join(within) or 'none'} |")
     return "\n".join(lines) + "\n"
 
 

@@ -891,33 +891,56 @@ def run_regular_absorption(run_dir: Path, absorption: bool, spacing_m: float = 0
 FLUME_GAUGES = ("A", "B", "C", "D")
 
 
-def run_flume(run_dir: Path, height_m: float = 0.045, period_s: float = 1.0, end_time_s: float = 8.0,
-              overrides=()) -> dict:
+FLUME_PERIODS = 5        # the periods flume_harmonics reads, once the train is established
+
+
+def flume_established_s(ramp_periods: float, period_s: float, depth_m: float, distance_m: float) -> float:
+    """The time the train is established at a gauge distance_m from the paddle: the end of
+    the paddle's ramp (ramp_periods periods) carried there at the group velocity of linear
+    theory, rounded up to 0.1 s (so that a window starts on the gauges' sampling). Before
+    it the gauge still sees the ramp, whose lower crests a window would read as the
+    scheme's damping."""
+    return math.ceil(10.0 * (ramp_periods * period_s + distance_m / waves.group_velocity_m_s(period_s, depth_m))
+                     - 1e-9) / 10.0
+
+
+def run_flume(run_dir: Path, height_m: float = 0.045, period_s: float = 1.0, overrides=()) -> dict:
     """Regular waves (by default kh = 1.04 in 0.2 m, H a third of Miche's limit) in the
     wave_flume case (the solitary_wave tank lengthened to 4.7 m, with a beach over its last
     1.5 m): gauges A at 1 m (0.7 m from the paddle), B a quarter wavelength further (moved
-    with the period), C at 2 m and D at 2.5 m; flume_harmonics of the record."""
+    with the period), C at 2 m and D at 2.5 m; run until FLUME_PERIODS periods after the
+    train is established at D (flume_established_s), and flume_harmonics of the record."""
     case, _ = load_case("wave_flume")
-    k = waves.linear_wavenumber(period_s, case.wavemaker.depth_m)
+    wm = case.wavemaker
+    k = waves.linear_wavenumber(period_s, wm.depth_m)
     x = dict(zip(FLUME_GAUGES, (1.0, 1.0 + 0.5 * math.pi / k, 2.0, 2.5)))
+    start_s = flume_established_s(wm.ramp_periods, period_s, wm.depth_m, max(x.values()) - wm.x_m)
     run_case("wave_flume", run_dir, [
-        f"wavemaker.height_m={height_m}", f"wavemaker.period_s={period_s}", f"time.end_time_s={end_time_s}",
-        "output.vtu=false",
+        f"wavemaker.height_m={height_m}", f"wavemaker.period_s={period_s}",
+        f"time.end_time_s={start_s + FLUME_PERIODS * period_s + 0.05:.3f}", "output.vtu=false",
         "gauges=[" + ", ".join(f"{{name = '{n}', x_m = {v:.4f}}}" for n, v in x.items()) + "]", *overrides])
     return flume_harmonics(run_dir, height_m, period_s)
 
 
-def flume_harmonics(run_dir: Path, height_m: float, period_s: float, periods: int = 5,
-                    start_s: float = 3.0) -> dict:
-    """Over the `periods` whole periods from start_s (the train established at D): the
+def flume_harmonics(run_dir: Path, height_m: float, period_s: float, periods: int = FLUME_PERIODS,
+                    start_s: float | None = None) -> dict:
+    """Over the `periods` whole periods from start_s (by default the time the train is
+    established at the farthest gauge, flume_established_s from the run's case.json): the
     first- and second-harmonic heights 2 |Z_n| at each gauge (Z_n the complex amplitude at
     n omega) relative to the asked H, and the incident height and reflection coefficient
-    from A and B (waves.incident_reflected)."""
+    from A and B (waves.incident_reflected). A record that ends before the window does is
+    refused (ValueError)."""
     case = json.loads((Path(run_dir) / "case.json").read_text())
-    depth = case["wavemaker"]["depth_m"]
+    wm = case["wavemaker"]
+    depth = wm["depth_m"]
     g = read_csv(Path(run_dir) / "gauges.csv")
+    if start_s is None:
+        start_s = flume_established_s(wm["ramp_periods"], period_s, depth, float(g["x_m"].max()) - wm["x_m"])
     omega = 2.0 * math.pi / period_s
     t_end = start_s + periods * period_s
+    if g["time_s"].max() < t_end - 0.02:
+        raise ValueError(f"the record ends at {g['time_s'].max():.2f} s, before the window "
+                         f"{start_s:.2f}-{t_end:.2f} s does")
     out = {"height_m": height_m, "period_s": period_s, "window_s": [start_s, t_end],
            "kh": float(waves.linear_kh(omega, depth)[0]), "spacing_m": case["particles"]["spacing_m"],
            "scheme": case["mps"]["scheme"], "gauges": {}}
@@ -1262,11 +1285,17 @@ SESSION21_REFINED = ('mps.scheme="refined"', 'mps.source_term="density"', "mps.p
                      "mps.split_head_m=0.04", "mps.space_potential_divergence_limit_1_s=10.0")
 
 # the sloshing runs of `mpsfloe validate --only sloshing`: label -> (d, overrides)
+# the wave cases' gradient (solitary_wave.toml and the others), given to the sloshing box
+WAVE_CASES_GRADIENT = ['mps.scheme="refined"', 'mps.split_pair_matrix="corrected"', "mps.split_head_d=2.0",
+                       'particles.arrangement="square"']
 SLOSHING_RUNS = {"standard, d = 1 cm": (0.01, ['mps.scheme="standard"']),
                  "standard, d = 0.5 cm": (0.005, ['mps.scheme="standard"']),
                  "refined, d = 1 cm": (0.01, ['mps.scheme="refined"']),
-                 "refined, the wave cases' cap of one spacing and square start, d = 1 cm":
-                     (0.01, ['mps.scheme="refined"', "mps.split_head_d=1.0", 'particles.arrangement="square"'])}
+                 "refined, the plain pair form, a cap of one spacing and square start (session 26), d = 1 cm":
+                     (0.01, ['mps.scheme="refined"', "mps.split_head_d=1.0", 'particles.arrangement="square"']),
+                 "refined, the wave cases' corrected pair form, a cap of two spacings and square start, d = 1 cm":
+                     (0.01, WAVE_CASES_GRADIENT),
+                 "the same, d = 0.5 cm": (0.005, WAVE_CASES_GRADIENT)}
 
 
 def validate_all(out_dir: Path, only=None) -> dict:
@@ -1357,7 +1386,10 @@ def validate_all(out_dir: Path, only=None) -> dict:
             flumes = (("standard", ['mps.scheme="standard"']),
                       ("standard, no collisions", ['mps.scheme="standard"', 'mps.collision="off"']),
                       ("refined", ['mps.scheme="refined"']),
-                      ("refined, the preset's 2 cm cap", ['mps.scheme="refined"', "mps.split_head_d=2.0"]))
+                      ("refined, the plain pair form, a cap of one spacing (session 26)",
+                       ['mps.scheme="refined"', 'mps.split_pair_matrix="plain"', "mps.split_head_d=1.0"]),
+                      ("refined, the plain pair form, the preset's 2 cm cap",
+                       ['mps.scheme="refined"', 'mps.split_pair_matrix="plain"', "mps.split_head_d=2.0"]))
             summary["flume"] = {label: run_flume(Path(tmp) / f"flume_{n}", overrides=over)
                                 for n, (label, over) in enumerate(flumes)}
             summary["paddle_theory"] = {th: run_short_crest(Path(tmp) / f"crest_{th}", th)
