@@ -74,9 +74,10 @@ def test_inflow_profile_converts_particles_with_their_layer_speed():
 @pytest.fixture(scope="module")
 def solitary_run(tmp_path_factory):
     """The built-in solitary_wave case as it stands: the refined scheme with the wave
-    cases' cap of one particle spacing, from the square lattice. Its crest 1-2 m out was
-    -5.3 to +1.7 % off H in four runs that differ in a 0.1 mm/s start (the standard
-    scheme: -8 to +5 %; docs/validation.md, "The wave cases' cap")."""
+    cases' corrected pair form and a cap of two spacings, from the square lattice. Its
+    crest 1-2 m out is +2.5 to +5.8 % off H (one run, session 27; under session 26's
+    plain form and a 1 cm cap -5.3 to +1.7 % in four runs, the standard scheme -8 to +5 %;
+    docs/validation.md, "The wave cases' cap")."""
     out = tmp_path_factory.mktemp("solitary")
     run_case("solitary_wave", out)
     return out
@@ -103,7 +104,8 @@ def test_solitary_paddle_stroke_and_outputs(solitary_run):
     assert (p["force_N_per_m"][1:] > 0).all()    # (no pressure is solved before the first step)
     # the push on the paddle at rest (its mean over 0.03-0.1 s, while it has moved less
     # than 0.2 mm) is the hydrostatic rho g h^2 / 2 within 3 % (the claim of
-    # docs/validation.md; measured -1.5 to -2.3 % in four runs; the first sample, at
+    # docs/validation.md; measured -1.5 % with the corrected pair form, -1.5 to -2.3 % in
+    # four runs of session 26's plain one; the first sample, at
     # 0.01 s, is the start's transient, checked with the standard scheme below)
     early = (p["time_s"] >= 0.03 - 1e-9) & (p["time_s"] <= 0.1 + 1e-9)
     assert early.sum() >= 5 and p["displacement_m"][early].max() < 2e-4
@@ -141,19 +143,24 @@ def test_an_absorbing_paddle_lets_the_returning_wave_out(tmp_path):
     from the end wall and reaches the paddle at about 4.2 s; the absorbing paddle moves
     back with it, so the crest it sends out again is at most a fifth of the returning one
     at G3 and G4 (validation.paddle_reflection: means over 0.6 s about each crest's
-    arrival). Measured at d = 2 cm 0.09 and 0.14 (the case's cap of one spacing is the
-    2 cm it had before), at d = 1 cm -0.03 and -0.02 (0.10 and 0.11 under the 2 cm cap); a
-    paddle that does not absorb sends out 0.91 and 0.92 of it (d = 1 cm). The crest it
-    makes is the asked one: at G1 within 10 % of H."""
+    arrival). Measured at d = 2 cm -0.01 and -0.03 with the wave cases' corrected pair
+    form (0.09 and 0.14 under session 26's plain form), at d = 1 cm -0.03 and -0.01; a
+    paddle that does not absorb sends out 0.92 and 0.95 of it (d = 1 cm). Before anything
+    comes back the absorbing paddle makes the crest the paddle without absorption makes:
+    at G1 within 3 % (measured -0.9 %). (That crest, three particles high at d = 2 cm,
+    reads 1.14 H with the corrected form and 1.00 H with the plain one; the asked height
+    is checked at d = 1 cm, test_solitary_wave_crest_height_within_10_percent.)"""
     from mpsfloe.validation import paddle_reflection
-    run_case("solitary_wave", tmp_path, ["wavemaker.absorption=true", "particles.spacing_m=0.02",
-                                         "time.end_time_s=5.8", "output.vtu=false"])
-    reflection = paddle_reflection(tmp_path)
+    coarse = ["particles.spacing_m=0.02", "output.vtu=false"]
+    run_case("solitary_wave", tmp_path / "on", ["wavemaker.absorption=true", "time.end_time_s=5.8", *coarse])
+    reflection = paddle_reflection(tmp_path / "on")
     assert set(reflection) == {"G3", "G4"}
     for name, r in reflection.items():
         assert r["back_mean_m"] > 0.02, (name, r)           # the wall's reflection reached the gauge
         assert abs(r["reflection"]) < 0.2, (name, r)
-    assert crest_heights(tmp_path)["G1"]["crest_m"] == pytest.approx(0.06, rel=0.10)
+    run_case("solitary_wave", tmp_path / "off", ["wavemaker.absorption=false", "time.end_time_s=2.0", *coarse])
+    made = crest_heights(tmp_path / "on")["G1"]["crest_m"]
+    assert made == pytest.approx(crest_heights(tmp_path / "off")["G1"]["crest_m"], rel=0.03)
 
 
 def test_still_paddle_leaves_the_tank_at_rest():

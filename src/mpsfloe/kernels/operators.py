@@ -494,12 +494,14 @@ def corrective_matrices(pos_m, ptr, idx, re_m, n0, role, corrected_rows):
 def gradient_split_paired(pos_m, p, cap_Pa, ptr, idx, re_m, n0, role, corrected_rows):
     """gradient_split with the pair form's normalisation corrected as well:
     <grad p>_i = sum_j (M_i + M_j)/2 (q_i + q_j) r_ij w_ij / r^2
-               + C_i sum_j (e_j - e_i) r_ij w_ij / r^2,
-    M the corrective matrices (corrective_matrices). The pair term is still exactly
-    antisymmetric (its matrix is the pair's mean), and on a uniformly strained
-    arrangement (M_i = M_j) it is M sum_j (q_j - q_i) r w / r^2, exact for a linear q,
-    plus 2 q_i M sum_j r w / r^2, zero there: the plain pair form's first-order error
-    under strain, (M - 2/n0 I) sum_j (q_j - q_i) r w / r^2 ~ strain x grad q, is gone."""
+               + M_i sum_j (e_j - e_i) r_ij w_ij / r^2,
+    M the corrective matrices (corrective_matrices; M_i = C_i in the fluid rows, so the
+    excess part is gradient_split's). The pair term is still exactly antisymmetric (its
+    matrix is the pair's mean), and on a uniformly strained arrangement (M_i = M_j) it is
+    M sum_j (q_j - q_i) r w / r^2, exact for a linear q, plus 2 q_i M sum_j r w / r^2, zero
+    there: the plain pair form's first-order error under strain,
+    (M - 2/n0 I) sum_j (q_j - q_i) r w / r^2 ~ strain x grad q, is gone. One pass for M,
+    one for both parts."""
     q = np.minimum(p, cap_Pa)
     excess = p - q
     m = corrective_matrices(pos_m, ptr, idx, re_m, n0, role, corrected_rows)
@@ -508,6 +510,8 @@ def gradient_split_paired(pos_m, p, cap_Pa, ptr, idx, re_m, n0, role, corrected_
     for i in prange(n):
         ax = 0.0
         ay = 0.0
+        bx = 0.0
+        by = 0.0
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
             if (role[j] & GRADIENT) == 0:
@@ -523,7 +527,9 @@ def gradient_split_paired(pos_m, p, cap_Pa, ptr, idx, re_m, n0, role, corrected_
             fy = f * dy
             ax += 0.5 * ((m[i, 0] + m[j, 0]) * fx + (m[i, 1] + m[j, 1]) * fy)
             ay += 0.5 * ((m[i, 1] + m[j, 1]) * fx + (m[i, 2] + m[j, 2]) * fy)
-        bx, by = _gradient_row(pos_m, excess, excess[i], ptr, idx, re_m, n0, role, corrected_rows[i], i)
-        out[i, 0] = ax + bx
-        out[i, 1] = ay + by
+            e = (excess[j] - excess[i]) * w / r2
+            bx += e * dx
+            by += e * dy
+        out[i, 0] = ax + m[i, 0] * bx + m[i, 1] * by
+        out[i, 1] = ay + m[i, 1] * bx + m[i, 2] * by
     return out
