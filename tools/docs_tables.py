@@ -106,11 +106,15 @@ def paddle_rows(runs: dict) -> list[tuple[str, str, str]]:
     """The short crest of each paddle law at the first gauge."""
     if "linear" not in runs:
         return []
+    from mpsfloe import waves
     lin = runs["linear"]
     g = next(iter(lin["gauges"].values()))
+    k = waves.linear_wavenumber(lin["period_s"], 0.2)                   # the solitary_wave tank's depth
+    second = g["linear_m"] + waves.stokes_bound_second_m(2 * g["linear_m"], k, 0.2)
     row = (f"single short crest (kh = {lin['kh']:.2f}), linear paddle law, {g['distance_m']:g} m out",
-           "H, and linear theory from the paddle's motion",
-           f"{100 * g['crest_m'] / lin['height_m']:.0f} % of H, {pct(g['crest_m'] / g['linear_m'] - 1)} against linear theory")
+           "H, and linear theory from the paddle's motion with the second-order Stokes crest (eq. S2) ± 15 %",
+           f"{100 * g['crest_m'] / lin['height_m']:.0f} % of H, {pct(g['crest_m'] / g['linear_m'] - 1)} against linear "
+           f"theory, {pct(g['crest_m'] / second - 1)} against its second-order crest")
     if "long_wave" in runs:
         gl = next(iter(runs["long_wave"]["gauges"].values()))
         row = (*row[:2], f"{row[2]} (Goring's law: {100 * gl['crest_m'] / lin['height_m']:.0f} % of H)")
