@@ -204,6 +204,12 @@ def test_the_wave_cases_take_the_corrected_pair_form():
         assert SplitGradient.from_case(case, Model.from_case(case)).paired
     case = load_case("wave_flume", ['mps.split_pair_matrix="plain"'])[0]
     assert not SplitGradient.from_case(case, Model.from_case(case)).paired
+    # the sloshing validation's "wave cases' gradient" is the wave cases' own
+    from mpsfloe.validation import WAVE_CASES_GRADIENT
+    keys = ("scheme", "split_pair_matrix", "split_head_d", "split_head_m", "gradient")
+    slosh, flume = load_case("sloshing", WAVE_CASES_GRADIENT)[0], load_case("wave_flume")[0]
+    assert [getattr(slosh.mps, k) for k in keys] == [getattr(flume.mps, k) for k in keys]
+    assert slosh.particles.arrangement == flume.particles.arrangement
 
 
 def test_second_order_theory_is_named_and_checked():

@@ -1284,10 +1284,11 @@ SECOND_ORDER_PADDLES = {"order 1": (1, "full"), "order 2, long-wave theory": (2,
 SESSION21_REFINED = ('mps.scheme="refined"', 'mps.source_term="density"', "mps.pressure_relaxation=0.2",
                      "mps.split_head_m=0.04", "mps.space_potential_divergence_limit_1_s=10.0")
 
-# the sloshing runs of `mpsfloe validate --only sloshing`: label -> (d, overrides)
-# the wave cases' gradient (solitary_wave.toml and the others), given to the sloshing box
+# the wave cases' gradient and start (solitary_wave.toml and the others), given to the
+# sloshing box (tests/test_config.py checks it against the cases)
 WAVE_CASES_GRADIENT = ['mps.scheme="refined"', 'mps.split_pair_matrix="corrected"', "mps.split_head_d=2.0",
                        'particles.arrangement="square"']
+# the sloshing runs of `mpsfloe validate --only sloshing`: label -> (d, overrides)
 SLOSHING_RUNS = {"standard, d = 1 cm": (0.01, ['mps.scheme="standard"']),
                  "standard, d = 0.5 cm": (0.005, ['mps.scheme="standard"']),
                  "refined, d = 1 cm": (0.01, ['mps.scheme="refined"']),
