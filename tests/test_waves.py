@@ -504,10 +504,75 @@ def test_flume_harmonics_of_a_synthetic_record(tmp_path):
     assert r["window_s"][0] == pytest.approx(4.4, abs=1e-9)
     assert r["incident"] == pytest.approx(0.6, abs=1e-3) and r["reflection"] == pytest.approx(0.12, abs=1e-3)
     for g in r["gauges"].values():
-        assert g["second"] == pytest.approx(0.1, abs=1e-3)
+        assert g["second"] == pytest.approx(0.1, abs=1e-3) and g["third"] == pytest.approx(0.0, abs=1e-3)
         assert 0.6 * 0.88 - 1e-3 <= g["first"] <= 0.6 * 1.12 + 1e-3   # incident +- reflected
+        assert g["height"] >= g["first"] - 1e-3
+    assert r["stokes_first"] == pytest.approx(0.977, abs=1e-3)
     with pytest.raises(ValueError, match="before the window"):
         flume_harmonics(tmp_path, H, T, periods=6)
+
+
+def test_stokes_third_order_harmonics():
+    """Eq. (S3): the second harmonic is S2's (stokes_bound_second_m), the third is
+    Skjelbreia's (1959) k^2 a^3 B33 with B33 = 3 (8 cosh^6 kh + 1) / (64 sinh^6 kh) to
+    leading order, 3/8 k^2 a^3 in deep water, and the profile's crest-to-trough height
+    is H; at kh = 1.04 and a third of Miche's limit the first harmonic is 2.3 % below H/2."""
+    h = 0.2
+    for T, H in ((1.4, 0.052), (1.0, 0.045), (0.6, 0.025)):
+        k = waves.linear_wavenumber(T, h)
+        a1, a2, a3 = waves.stokes_harmonics_m(H, k, h)
+        kh, eps = k * h, k * H / 2
+        assert a2 == pytest.approx(waves.stokes_bound_second_m(H, k, h), rel=1e-12)
+        b33 = 3.0 * (8.0 * math.cosh(kh) ** 6 + 1.0) / (64.0 * math.sinh(kh) ** 6)
+        assert a3 == pytest.approx(eps ** 3 * b33 / k, rel=1e-12)
+        theta = np.linspace(0.0, 2.0 * math.pi, 3601)
+        eta = a1 * np.cos(theta) + a2 * np.cos(2 * theta) + a3 * np.cos(3 * theta)
+        assert eta.max() - eta.min() == pytest.approx(H, rel=1e-9)
+    a1, _, a3 = waves.stokes_harmonics_m(0.01, 10.0, 10.0)             # deep water, epsilon = 0.05
+    assert a1 == pytest.approx(0.005 * (1 - 3 / 8 * 0.05 ** 2), rel=1e-12)
+    assert a3 == pytest.approx(0.005 * 3 / 8 * 0.05 ** 2, rel=1e-9)
+    k = waves.linear_wavenumber(1.0, h)
+    assert 2 * waves.stokes_harmonics_m(0.045, k, h)[0] / 0.045 == pytest.approx(0.977, abs=1e-3)
+
+
+def test_periodic_wave_height_of_a_noisy_stokes_record():
+    """waves.periodic_wave_height_m of a third-order Stokes record over five periods with
+    particle-like noise (1 mm rms, uncorrelated from sample to sample) gives its height H
+    to 1 %, where the first harmonic alone gives 2.3 % less and the record's max - min
+    several per cent more."""
+    H, T, h = 0.045, 1.0, 0.2
+    k = waves.linear_wavenumber(T, h)
+    a1, a2, a3 = waves.stokes_harmonics_m(H, k, h)
+    t = np.arange(4.4, 9.4 + 1e-9, 0.01)
+    th = 2 * math.pi * t / T
+    eta = a1 * np.cos(th) + a2 * np.cos(2 * th) + a3 * np.cos(3 * th)
+    noisy = eta + np.random.default_rng(5).normal(0.0, 0.001, len(t))
+    assert waves.periodic_wave_height_m(t, eta, T) == pytest.approx(H, rel=1e-4)
+    assert waves.periodic_wave_height_m(t, noisy, T) == pytest.approx(H, rel=0.01)
+    assert noisy.max() - noisy.min() > 1.04 * H
+    assert 2 * abs(waves.complex_amplitude(t, noisy, 2 * math.pi / T)) < 0.985 * H
+
+
+def test_section_energy_flux_of_a_linear_wave():
+    """validation.section_energy_flux_W_m over one period of a linear wave (a = 1 cm, T = 1 s,
+    h = 0.2 m) laid on a 2 mm lattice, its pressure and velocity those of linear theory:
+    the mean is rho g a^2 c_g / 2 to 1 % (measured +0.5 %); a wave going the other way gives minus that."""
+    from mpsfloe.validation import section_energy_flux_W_m
+    a, T, h, d, rho, g = 0.01, 1.0, 0.2, 0.002, 1000.0, 9.81
+    k, omega = waves.linear_wavenumber(T, h), 2 * math.pi / T
+    X, Y = np.meshgrid(np.arange(0.4, 0.6, d) + d / 2, np.arange(0.0, h + 2 * a, d) + d / 2)
+    x, y = X.ravel(), Y.ravel()
+    for sign in (1.0, -1.0):
+        flux = []
+        for t in np.arange(0.0, T, T / 40):
+            phase = k * x - sign * omega * t
+            keep = y < h + a * np.cos(phase)
+            p = rho * g * (h - y) + rho * g * a * np.cos(phase) * np.cosh(k * y) / math.cosh(k * h)
+            u = sign * a * omega * np.cosh(k * y) / math.sinh(k * h) * np.cos(phase)
+            v = a * omega * np.sinh(k * y) / math.sinh(k * h) * np.sin(phase)
+            flux.append(section_energy_flux_W_m(np.column_stack([x, y])[keep], np.column_stack([u, v])[keep],
+                                                p[keep], 0.5, d, h, rho, g))
+        assert np.mean(flux) == pytest.approx(sign * 0.5 * rho * g * a * a * waves.group_velocity_m_s(T, h), rel=0.01)
 
 
 def test_sloshing_decay_of_a_synthetic_record(tmp_path):

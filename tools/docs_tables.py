@@ -332,19 +332,21 @@ def flume_table(res: dict) -> str:
     """Regular waves in the flume with a beach, per scheme (validation.run_flume)."""
     runs = res.get("flume")
     if not runs:
-        return "(not measured yet: run `mpsfloe validate --only waves`)\n"
+        return "(not measured yet: run `mpsfloe validate --only flume`)\n"
     first = next(iter(runs.values()))
     names = list(first["gauges"])
     lines = [f"H = {first['height_m']:g} m, T = {first['period_s']:g} s (kh = {first['kh']:.2f}), "
              f"d = {100 * first['spacing_m']:g} cm, over {first['window_s'][0]:g}-{first['window_s'][1]:g} s: "
-             "the first harmonic's height at each gauge as a share of H (the second harmonic's in brackets), "
-             "and the incident height and reflection coefficient from A and B:", "",
+             "at each gauge the wave's height, crest to trough of the record rebuilt from its first three "
+             "harmonics, as a share of H, and in brackets its first harmonic's (the third-order Stokes wave of "
+             f"height H has {first['stokes_first']:.3f}, eq. S3), then the incident first harmonic and the "
+             "reflection coefficient from A and B:", "",
              "| scheme | " + " | ".join(f"{n} ({v['x_m']:.2f} m)" for n, v in first["gauges"].items())
              + " | incident | reflection | gauges within 5 % of H |", "|---" * (len(names) + 4) + "|"]
     for label, r in runs.items():
-        within = [n for n, v in r["gauges"].items() if abs(v["first"] - 1.0) <= 0.05]
-        lines.append(f"| {label} | " + " | ".join(f"{v['first']:.2f} ({v['second']:.2f})" for v in r["gauges"].values())
-                     + f" | {r['incident']:.2f} | {r['reflection']:.2f} | {', '.join(within) or 'none'} |")
+        within = [n for n, v in r["gauges"].items() if abs(v["height"] - 1.0) <= 0.05]
+        lines.append(f"| {label} | " + " | ".join(f"{v['height']:.3f} ({v['first']:.3f})" for v in r["gauges"].values())
+                     + f" | {r['incident']:.3f} | {r['reflection']:.2f} | {', '.join(within) or 'none'} |")
     return "\n".join(lines) + "\n"
 
 

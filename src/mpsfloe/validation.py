@@ -925,9 +925,12 @@ def run_flume(run_dir: Path, height_m: float = 0.045, period_s: float = 1.0, ove
 def flume_harmonics(run_dir: Path, height_m: float, period_s: float, periods: int = FLUME_PERIODS,
                     start_s: float | None = None) -> dict:
     """Over the `periods` whole periods from start_s (by default the time the train is
-    established at the farthest gauge, flume_established_s from the run's case.json): the
-    first- and second-harmonic heights 2 |Z_n| at each gauge (Z_n the complex amplitude at
-    n omega) relative to the asked H, and the incident height and reflection coefficient
+    established at the farthest gauge, flume_established_s from the run's case.json), at
+    each gauge relative to the asked H: the wave's height, crest to trough of the record
+    rebuilt from its first three harmonics (waves.periodic_wave_height_m), and the first-,
+    second- and third-harmonic heights 2 |Z_n| (Z_n the complex amplitude at n omega);
+    beside them the first harmonic of the third-order Stokes wave of height H
+    (waves.stokes_harmonics_m, eq. S3), and the incident height and reflection coefficient
     from A and B (waves.incident_reflected). A record that ends before the window does is
     refused (ValueError)."""
     case = json.loads((Path(run_dir) / "case.json").read_text())
@@ -941,22 +944,78 @@ def flume_harmonics(run_dir: Path, height_m: float, period_s: float, periods: in
     if g["time_s"].max() < t_end - 0.02:
         raise ValueError(f"the record ends at {g['time_s'].max():.2f} s, before the window "
                          f"{start_s:.2f}-{t_end:.2f} s does")
-    out = {"height_m": height_m, "period_s": period_s, "window_s": [start_s, t_end],
-           "kh": float(waves.linear_kh(omega, depth)[0]), "spacing_m": case["particles"]["spacing_m"],
-           "scheme": case["mps"]["scheme"], "gauges": {}}
+    kh = float(waves.linear_kh(omega, depth)[0])
+    out = {"height_m": height_m, "period_s": period_s, "window_s": [start_s, t_end], "kh": kh,
+           "stokes_first": 2.0 * waves.stokes_harmonics_m(height_m, kh / depth, depth)[0] / height_m,
+           "spacing_m": case["particles"]["spacing_m"], "scheme": case["mps"]["scheme"], "gauges": {}}
     series = {}
     for name in FLUME_GAUGES:
         sel = (g["gauge"] == name) & (g["time_s"] >= start_s - 1e-9) & (g["time_s"] <= t_end + 1e-9)
         t, eta = g["time_s"][sel], g["eta_m"][sel]
         series[name] = (t, eta, float(g["x_m"][sel][0]))
-        z = [waves.complex_amplitude(t, eta, n * omega) for n in (1, 2)]
-        out["gauges"][name] = {"x_m": series[name][2], "first": float(2 * abs(z[0])) / height_m,
-                               "second": float(2 * abs(z[1])) / height_m}
+        z = [waves.complex_amplitude(t, eta, n * omega) for n in (1, 2, 3)]
+        out["gauges"][name] = {"x_m": series[name][2],
+                               "height": waves.periodic_wave_height_m(t, eta, period_s) / height_m,
+                               **{key: float(2 * abs(zn)) / height_m
+                                  for key, zn in zip(("first", "second", "third"), z)}}
     (ta, ea, xa), (_, eb, xb) = series["A"], series["B"]
     incident, reflected = waves.incident_reflected(ta, ea, eb, period_s, xb - xa, depth)
     out["incident"] = 2.0 * incident / height_m
     out["reflection"] = reflected / incident
     return out
+
+
+def section_energy_flux_W_m(pos_m: np.ndarray, vel_m_s: np.ndarray, pressure_Pa: np.ndarray, x_m: float,
+                            spacing_m: float, still_level_m: float, density_kg_m3: float = 1000.0,
+                            g_m_s2: float = 9.81) -> float:
+    """The wave's energy flux through the vertical section x = x_m, per metre of crest, from
+    the fluid particles (rows of pos_m, vel_m_s, pressure_Pa) within one spacing of it:
+    the integral over the depth of (p_dyn + rho |u|^2 / 2) u, p_dyn = p - rho g (h - y)
+    the pressure less the still water's, each particle standing for d^2 of water:
+        F = (1 / 2d) sum_i d^2 (p_i + rho g (y_i - h) + rho |u_i|^2 / 2) u_i
+    Averaged over whole periods it is the linear wave's rho g H^2 c_g / 8."""
+    d = spacing_m
+    near = np.abs(pos_m[:, 0] - x_m) < d
+    u = vel_m_s[near]
+    e = pressure_Pa[near] + density_kg_m3 * (g_m_s2 * (pos_m[near, 1] - still_level_m) + 0.5 * np.sum(u * u, axis=1))
+    return float(np.sum(e * u[:, 0]) * d * d / (2.0 * d))
+
+
+def run_flume_energy_flux(run_dir: Path, sections_m, start_s: float, end_s: float,
+                          height_m: float = 0.045, period_s: float = 1.0, overrides=()) -> dict:
+    """The wave_flume's regular wave run to end_s, its energy flux through each section
+    (section_energy_flux_W_m after every step) averaged over start_s-end_s (whole periods),
+    beside the paddle's work over the same window (the mean of its force times its
+    velocity, paddle.csv) and the asked wave's flux rho g H^2 c_g / 8: where along the
+    flume a wave's energy is lost."""
+    from mpsfloe.simulation import prepare_run_dir
+    case, _ = load_case("wave_flume", [f"wavemaker.height_m={height_m}", f"wavemaker.period_s={period_s}",
+                                       f"time.end_time_s={end_s}", "output.vtu=false", *overrides])
+    out = prepare_run_dir(Path(run_dir), overwrite=True)
+    sim = Simulation(case, out)
+    sections = np.asarray(sections_m, dtype=float)
+    total = np.zeros(len(sections))
+    span = [0.0]
+    depth, d, rho = case.wavemaker.depth_m, case.particles.spacing_m, case.fluid.density_kg_m3
+    g = case.fluid.gravity_m_s2
+
+    def observe(run: Simulation):
+        if start_s < run.time_s <= end_s + 1e-9:
+            s = run.particles
+            fluid = s.kind == FLUID
+            dt = run.dts[-1]
+            for k, x in enumerate(sections):
+                total[k] += dt * section_energy_flux_W_m(s.pos_m[fluid], s.vel_m_s[fluid], s.pressure_Pa[fluid],
+                                                         x, d, depth, rho, g)
+            span[0] += dt
+
+    sim.run(observe=observe)
+    paddle = read_csv(out / "paddle.csv")
+    window = (paddle["time_s"] > start_s) & (paddle["time_s"] <= end_s + 1e-9)
+    work = float(np.mean(paddle["force_N_per_m"][window] * paddle["velocity_m_s"][window]))
+    asked = rho * g * height_m ** 2 * waves.group_velocity_m_s(period_s, depth, g) / 8.0
+    return {"window_s": [start_s, end_s], "spacing_m": d, "sections_m": sections.tolist(),
+            "flux_W_m": (total / span[0]).tolist(), "paddle_work_W_m": work, "asked_flux_W_m": asked}
 
 
 SECOND_HARMONIC_GAUGES_M = tuple(round(0.5 + 0.2 * i, 2) for i in range(11))   # 0.5-2.5 m
@@ -1266,8 +1325,8 @@ def plot_channel(run_dir: Path, path: Path) -> None:
     plt.close(fig)
 
 
-VALIDATIONS = ("hydrostatic", "still_water", "plate", "impact", "dam_break", "channel", "waves", "focused_group",
-               "sloshing", "regular_absorption", "second_order")
+VALIDATIONS = ("hydrostatic", "still_water", "plate", "impact", "dam_break", "channel", "waves", "flume",
+               "focused_group", "sloshing", "regular_absorption", "second_order")
 
 # the regular waves of `mpsfloe validate --only second_order` (H a third of Miche's limit
 # in the wave_flume's 0.2 m): label -> (T, H, window start, periods); each window starts
@@ -1384,6 +1443,9 @@ def validate_all(out_dir: Path, only=None) -> dict:
                                                              "time.end_time_s=6.0", "output.vtu=false"])
             plot_absorption(absorbing, out_dir / "paddle_absorption.png")
             summary["paddle_absorption"] = {label: paddle_reflection(d) for label, d in absorbing.items()}
+            summary["paddle_theory"] = {th: run_short_crest(Path(tmp) / f"crest_{th}", th)
+                                        for th in ("long_wave", "linear")}
+        if "flume" in wanted:
             flumes = (("standard", ['mps.scheme="standard"']),
                       ("standard, no collisions", ['mps.scheme="standard"', 'mps.collision="off"']),
                       ("refined", ['mps.scheme="refined"']),
@@ -1393,8 +1455,6 @@ def validate_all(out_dir: Path, only=None) -> dict:
                        ['mps.scheme="refined"', 'mps.split_pair_matrix="plain"', "mps.split_head_d=2.0"]))
             summary["flume"] = {label: run_flume(Path(tmp) / f"flume_{n}", overrides=over)
                                 for n, (label, over) in enumerate(flumes)}
-            summary["paddle_theory"] = {th: run_short_crest(Path(tmp) / f"crest_{th}", th)
-                                        for th in ("long_wave", "linear")}
         if "second_order" in wanted:
             second = {}
             for n, (label, (T, H, start, periods)) in enumerate(SECOND_ORDER_WAVES.items()):

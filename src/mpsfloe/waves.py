@@ -81,6 +81,16 @@ so its total stroke is the integral of c eta / (h + eta) over the wave.
   for regular waves) that leaves a wave's correction as it is and holds the mean
   position. A transient wave (a solitary wave) carries water, which leaves through an
   absorbing paddle only if the paddle may stay back: it gets no drift correction.
+* the third-order Stokes wave of height H (Fenton 1985, eq. 14 to third order): with
+  epsilon = k H / 2 and S = sech 2kh,
+      k eta = epsilon cos theta + epsilon^2 B22 cos 2 theta
+              + epsilon^3 B31 (cos theta - cos 3 theta)                             (S3)
+      B22 = coth kh (1 + 2 S) / (2 (1 - S)),  B31 = -3 (1 + 3 S + 3 S^2 + 2 S^3) / (8 (1 - S)^3)
+  (B22 is S2's; -B31 is Skjelbreia's B33, 3/8 in deep water). H is its crest-to-trough
+  height exactly, while its first harmonic is H/2 (1 + epsilon^2 B31): 2.3 % below H/2
+  at kh = 1.04 and a third of Miche's limit, the third harmonic making up the crest and
+  trough. A gauge's height is therefore read from its record rebuilt from the first three
+  harmonics (periodic_wave_height_m), not from the first harmonic alone.
 """
 from __future__ import annotations
 
@@ -336,6 +346,30 @@ def stokes_bound_second_m(height_m: float, k_1_m: float, depth_m: float) -> floa
     """Eq. (S2): the amplitude of the second-order Stokes wave's bound second harmonic."""
     kh = k_1_m * depth_m
     return k_1_m * height_m ** 2 / 16.0 * math.cosh(kh) * (2.0 + math.cosh(2.0 * kh)) / math.sinh(kh) ** 3
+
+
+def stokes_harmonics_m(height_m: float, k_1_m: float, depth_m: float) -> tuple[float, float, float]:
+    """Eq. (S3): the amplitudes (a1, a2, a3) of the first three harmonics of the
+    third-order Stokes wave of crest-to-trough height height_m (a3 in phase with a1 at
+    the crest)."""
+    kh = k_1_m * depth_m
+    eps = 0.5 * k_1_m * height_m
+    s = 1.0 / math.cosh(2.0 * kh)
+    b22 = (1.0 + 2.0 * s) / (2.0 * math.tanh(kh) * (1.0 - s))
+    b31 = -3.0 * (1.0 + 3.0 * s + 3.0 * s * s + 2.0 * s ** 3) / (8.0 * (1.0 - s) ** 3)
+    return ((eps + eps ** 3 * b31) / k_1_m, eps ** 2 * b22 / k_1_m, -eps ** 3 * b31 / k_1_m)
+
+
+def periodic_wave_height_m(t_s: np.ndarray, eta_m: np.ndarray, period_s: float, harmonics: int = 3) -> float:
+    """The crest-to-trough height of a record over whole periods, rebuilt from its first
+    `harmonics` harmonics (complex_amplitude at n omega): the height of its mean periodic
+    wave, the third harmonic of a steep wave's crest included (eq. S3) and the particles'
+    noise above it left out."""
+    omega = 2.0 * math.pi / period_s
+    theta = np.linspace(0.0, 2.0 * math.pi, 721)
+    z = [complex_amplitude(t_s, eta_m, n * omega) for n in range(1, harmonics + 1)]
+    wave = sum((zn * np.exp(1j * (n + 1) * theta)).real for n, zn in enumerate(z))
+    return float(wave.max() - wave.min())
 
 
 def _filtered(record: np.ndarray, dt_s: float, transfer, pad: int = 4) -> np.ndarray:
