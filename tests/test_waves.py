@@ -626,14 +626,18 @@ def test_shoaling_coefficient_limits_and_its_textbook_minimum():
 
 
 def test_height_at_a_gauge_and_the_still_depth_of_a_lattice():
-    """eq. (T3): the first harmonic's height of a regular record (a second harmonic and
-    a mean level beside it do not count) over its last whole periods; a single wave's
+    """eq. (T3): the crest-to-trough height of a regular record over its last whole
+    periods: a third-order Stokes wave's H (its first harmonic alone is 1.5 % less), the
+    ramp before the last periods and a mean level beside it not counted; a single wave's
     largest elevation; the still depth is a lattice column's particle count times d."""
     from mpsfloe import wave_target as wt
     T, H = 0.8, 0.04
+    a1, a2, a3 = waves.stokes_harmonics_m(H, waves.linear_wavenumber(T, 0.2), 0.2)
     t = np.arange(0.0, 6.0, 0.01)
     ramp = np.clip(t / 2.0, 0, 1)
-    eta = ramp * (0.5 * H * np.cos(2 * math.pi * t / T + 0.3) + 0.005 * np.cos(4 * math.pi * t / T)) + 0.002
+    th = 2 * math.pi * t / T + 0.3
+    eta = ramp * (a1 * np.cos(th) + a2 * np.cos(2 * th) + a3 * np.cos(3 * th)) + 0.002
+    assert 2 * a1 < 0.99 * H
     assert wt.height_at(t, eta, T) == pytest.approx(H, rel=2e-3)
     assert wt.height_at(t, np.where(np.abs(t - 3) < 0.2, 0.03, np.nan), None) == pytest.approx(0.03)
     d = 0.01

@@ -16,8 +16,9 @@ makes H_t there, found before the run starts:
   run and found by the secant through the last two after that (next_paddle_height),
   until the height measured at x_t is within `calibration_tolerance` of H_t or
   `calibration_runs` runs are done; the run closest to H_t gives H_p. The height measured is the largest elevation for a
-  single wave and the first harmonic's height 2 |Z_1| over the last three periods for
-  regular waves (eq. T3 below).
+  single wave and, for regular waves, the crest-to-trough height over the last three
+  periods of the record rebuilt from its first three harmonics (eq. T3 below; the first
+  harmonic alone before session 28, 2.3 % below the height of the wave_flume's steep wave).
 
 H_p never goes beyond the breaking limit at the paddle (waves.breaking_warning); a
 target that needs more gets a warning with the height that can be had there. The run
@@ -39,7 +40,7 @@ from mpsfloe.config.schema import Case, GaugeCfg
 from mpsfloe.state import FLUID
 
 TARGET_GAUGE = "target"
-HARMONIC_PERIODS = 3        # regular waves: the first harmonic over this many periods (T3)
+HARMONIC_PERIODS = 3        # regular waves: the height over this many periods (T3)
 CREST_AVERAGE_S = 0.1       # single waves: the crest of the record averaged over this long
 CREST_MARGIN_S = 0.3        # single waves: the window ends this long after the crest's expected arrival
 
@@ -79,9 +80,12 @@ def height_at(t_s: np.ndarray, eta_m: np.ndarray, period_s: float | None) -> flo
     """The wave height a gauge record shows. A single wave (period_s None): the largest
     elevation of the record averaged over CREST_AVERAGE_S (a centred running mean, so
     that one particle's step at the surface is not taken for the crest; it lowers a
-    solitary crest of kappa c = 3.4 /s by under 1 %). Regular waves: the first harmonic's
-    height over the record's last HARMONIC_PERIODS whole periods,
-        H_1 = 2 |Z_1|,  Z_1 = (2 / tau) integral of eta exp(-i omega t) dt over tau   (T3)"""
+    solitary crest of kappa c = 3.4 /s by under 1 %). Regular waves: over the record's
+    last HARMONIC_PERIODS whole periods (tau), the crest-to-trough height of
+        eta_3 = Re sum_{n=1..3} Z_n exp(i n omega t),
+        Z_n = (2 / tau) integral of eta exp(-i n omega t) dt over tau                  (T3)
+    (waves.periodic_wave_height_m): a steep wave's third harmonic counts, as it does in
+    its height, and the particles' noise above 3 omega and the mean level do not."""
     t, eta = np.asarray(t_s, float), np.asarray(eta_m, float)
     ok = np.isfinite(eta)
     t, eta = t[ok], eta[ok]
@@ -93,9 +97,7 @@ def height_at(t_s: np.ndarray, eta_m: np.ndarray, period_s: float | None) -> flo
         return float(np.convolve(eta, np.full(n, 1.0 / n), mode="valid").max())
     tau = HARMONIC_PERIODS * period_s
     sel = t >= t[-1] - tau - 1e-9
-    t, eta = t[sel], eta[sel]
-    omega = 2.0 * math.pi / period_s
-    return float(2.0 * abs(waves.complex_amplitude(t, eta, omega)))
+    return waves.periodic_wave_height_m(t[sel], eta[sel], period_s)
 
 
 def _wave_period(case: Case) -> float | None:
