@@ -553,6 +553,67 @@ def test_periodic_wave_height_of_a_noisy_stokes_record():
     assert 2 * abs(waves.complex_amplitude(t, noisy, 2 * math.pi / T)) < 0.985 * H
 
 
+def test_gauge_heights_reported_after_a_regular_wave_run(tmp_path):
+    """wave_target.report_gauge_heights: each gauge's height over the last three periods
+    (eq. T3) against the asked H, in summary.json; a gauge the ramp's end has not reached
+    by the window (at the group velocity) is marked not established; none for a solitary
+    wave."""
+    import csv
+    import json
+    from mpsfloe import wave_target as wt
+    H, T, h = 0.045, 1.0, 0.2
+    wm = {"wave": "regular", "height_m": H, "period_s": T, "depth_m": h, "x_m": 0.3, "ramp_periods": 2.0,
+          "start_time_s": 0.0, "paddle_height_m": None}
+    (tmp_path / "case.json").write_text(json.dumps({"wavemaker": wm, "fluid": {"gravity_m_s2": 9.81}}))
+    (tmp_path / "summary.json").write_text(json.dumps({"steps": 1}))
+    k = waves.linear_wavenumber(T, h)
+    a1, a2, a3 = waves.stokes_harmonics_m(0.9 * H, k, h)
+    cg = waves.group_velocity_m_s(T, h)
+    near, far = 1.0, 0.3 + (6.0 - 3 * T - 2 * T) * cg + 0.5      # far: the ramp's end arrives after 3 s
+    with open(tmp_path / "gauges.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["time_s", "gauge", "x_m", "eta_m"])
+        for t in np.arange(0.0, 6.0 + 1e-9, 0.01):
+            for name, x in (("A", near), ("F", far)):
+                th = 2 * math.pi * t / T - k * x
+                w.writerow([f"{t:.2f}", name, x, a1 * math.cos(th) + a2 * math.cos(2 * th) + a3 * math.cos(3 * th)])
+    r = wt.report_gauge_heights(tmp_path)
+    assert r["window_s"] == pytest.approx([3.0, 6.0])
+    assert r["gauges"]["A"]["ratio"] == pytest.approx(0.9, abs=2e-3) and r["gauges"]["A"]["established"]
+    assert not r["gauges"]["F"]["established"]
+    assert json.loads((tmp_path / "summary.json").read_text())["wave_heights"]["gauges"]["A"]["height_m"] == \
+        pytest.approx(0.9 * H, abs=1e-4)
+    (tmp_path / "case.json").write_text(json.dumps({"wavemaker": {**wm, "wave": "solitary"}, "fluid": {}}))
+    assert wt.report_gauge_heights(tmp_path) is None
+
+
+def test_cnoidal_train_paddle_follows_goring_law():
+    """eq. (G2): after the ramp the paddle's path is periodic, its velocity is Goring's
+    c eta / (h + eta) of the cnoidal wave at its own face (the inverse, h u / (c - u), gives
+    the wave's elevation there to 1e-6 m), and a long, low train's stroke tends to the
+    long-wave paddle's H / (k h), k = 2 pi / (c T); a period too short for cnoidal theory is
+    refused, and so is order 2 with it; linear theory warns where the wave is cnoidal."""
+    from mpsfloe.config import load_case
+    from mpsfloe.config.checks import CaseError
+    H, T, h = 0.055, 1.866, 0.2
+    m = waves.cnoidal_train_paddle(H, T, h)
+    wave, face = m.wave, m.face_elevation(h)
+    for t in np.linspace(2 * T + 0.05, 4 * T, 23):
+        assert m.displacement(t + T) == pytest.approx(m.displacement(t), abs=1e-9)
+        xi = m.displacement(t)
+        assert face(t) == pytest.approx(float(wave.elevation(xi / wave.wavelength_m - t / T)), abs=1e-6)
+    ts = np.linspace(0.0, 3 * T, 3001)
+    assert np.allclose(np.gradient([m.displacement(t) for t in ts], ts), [m.velocity(t) for t in ts], atol=2e-4)
+    low = waves.cnoidal_train_paddle(0.002, 6.0, h)
+    assert low.stroke_m == pytest.approx(0.002 * low.wave.celerity_m_s * 6.0 / (2 * math.pi * h), rel=0.02)
+    with pytest.raises(ValueError, match="cnoidal"):
+        waves.cnoidal_train_paddle(0.03, 0.6, h)
+    assert "cnoidal train" in waves.regular_paddle(H, T, h).warning          # Ursell number 43
+    assert waves.regular_paddle(0.045, 1.0, h).warning is None               # the flume's, 8.3
+    with pytest.raises(CaseError, match="cnoidal train"):
+        load_case("wave_flume", ['wavemaker.theory="long_wave"', "wavemaker.order=2"])
+
+
 def test_section_energy_flux_of_a_linear_wave():
     """validation.section_energy_flux_W_m over one period of a linear wave (a = 1 cm, T = 1 s,
     h = 0.2 m) laid on a 2 mm lattice, its pressure and velocity those of linear theory:

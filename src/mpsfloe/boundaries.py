@@ -38,7 +38,8 @@ from mpsfloe.state import (DUMMY, FLUID, INFLOW_WALL, MOVER_INFLOW, MOVER_NONE, 
                            PADDLE, Particles)
 from mpsfloe.gauges import surface_level
 from mpsfloe.waves import (PaddleMotion, absorption_gain_1_s, absorption_velocity_m_s, cnoidal_paddle,
-                           drift_corrected_absorption, elevation_paddle, regular_paddle, solitary_paddle)
+                           cnoidal_train_paddle, drift_corrected_absorption, elevation_paddle, regular_paddle,
+                           solitary_paddle)
 
 # The drift correction's default time constant for regular waves, in periods. Transient
 # waves get none: the paddle's net displacement is then the water of the waves it let out.
@@ -79,6 +80,12 @@ def paddle_motion(cfg: WavemakerCfg, g_m_s2: float):
         return solitary_paddle(height, cfg.depth_m, g_m_s2, theory=cfg.theory)
     if cfg.wave == "cnoidal":
         return cnoidal_paddle(height, cfg.period_s, cfg.depth_m, g_m_s2, theory=cfg.theory)
+    if cfg.wave == "regular" and cfg.theory == "long_wave":
+        try:
+            return cnoidal_train_paddle(height, cfg.period_s, cfg.depth_m, cfg.ramp_periods, g_m_s2)
+        except ValueError as exc:
+            raise ValueError(f"wavemaker: theory = \"long_wave\" makes regular waves a cnoidal train, but {exc}; "
+                             "use theory = \"linear\"") from None
     if cfg.wave == "regular":
         return regular_paddle(height, cfg.period_s, cfg.depth_m, cfg.ramp_periods, g_m_s2,
                               order=cfg.order, second_order_theory=cfg.second_order_theory)

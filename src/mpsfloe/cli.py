@@ -209,7 +209,7 @@ def cmd_run(args) -> int:
     threads = _thread_share(args.threads)
     from mpsfloe.checkpoint import CheckpointError
     from mpsfloe.simulation import RunError, RunInterrupted, Simulation, prepare_run_dir
-    from mpsfloe.wave_target import find_paddle_height, report_target
+    from mpsfloe.wave_target import HARMONIC_PERIODS, find_paddle_height, report_gauge_heights, report_target
     if (args.case is None) == (args.resume is None):
         raise CaseError("give either a case to run or --resume RUN_DIR")
     if args.continue_run and args.case is not None and not args.overwrite:
@@ -271,6 +271,12 @@ def cmd_run(args) -> int:
         print(f"wave target: {target['measured_m']:.4f} m measured at x = {target['target_x_m']:g} m, "
               f"{100 * target['ratio']:.0f} % of the {target['asked_m']:g} m asked (paddle height "
               f"{target['paddle_height_m']:.4f} m, {target['method']})", flush=True)
+    heights = report_gauge_heights(out)
+    if heights is not None and heights["gauges"]:
+        print(f"wave heights over the last {HARMONIC_PERIODS} periods, crest to trough, as shares of the "
+              f"{heights['asked_m']:g} m asked: " + ", ".join(
+                  f"{name} (x = {v['x_m']:g} m) {v['ratio']:.3f}" + ("" if v["established"] else " (still the ramp)")
+                  for name, v in heights["gauges"].items()), flush=True)
     if not args.no_report:
         return _report(out, animation=True)
     return 0

@@ -268,6 +268,11 @@ def write_html(run_dir: Path, case: dict, summary: dict, results: list[FloeResul
                                           f"{target['measured_m']:.4f} m measured there ({100 * target['ratio']:.0f} %) "
                                           f"with the paddle driven for {target['paddle_height_m']:.4f} m "
                                           f"({target['method']}; wave_target.json)"))
+    heights = summary.get("wave_heights")
+    if heights and heights["gauges"]:
+        params.append(("wave heights (crest to trough)", ", ".join(
+            f"{name} {v['ratio']:.3f}" + ("" if v["established"] else " (ramp)") for name, v in heights["gauges"].items())
+            + f" of the {heights['asked_m']:g} m asked, over {heights['window_s'][0]:.2f}-{heights['window_s'][1]:.2f} s"))
     if case.get("inflow"):
         params.append(("inflow", f"{case['inflow'].get('velocity_m_s') or 'profile'} m/s over "
                                  f"{case['inflow']['depth_m']:g} m"))

@@ -348,3 +348,42 @@ def report_target(run_dir: Path) -> dict | None:
     summary["wave_target"] = out
     atomic_write_json(summary_path, summary)
     return out
+
+
+def report_gauge_heights(run_dir: Path) -> dict | None:
+    """After a regular-wave run: each gauge's wave height over the record's last
+    HARMONIC_PERIODS periods (height_at, eq. T3: crest to trough) beside the asked height,
+    for the gauges the train is established at by then (the end of the paddle's ramp
+    carried there at the group velocity before the window opens; `established` false
+    otherwise, the height then still the ramp's); added to summary.json as
+    `wave_heights` and returned. None for other waves or a run without gauges."""
+    from mpsfloe.output.files import atomic_write_json
+    from mpsfloe.output.series import read_csv
+    run_dir = Path(run_dir)
+    case = json.loads((run_dir / "case.json").read_text())
+    w = case.get("wavemaker") or {}
+    path = run_dir / "gauges.csv"
+    if w.get("wave") != "regular" or not path.exists():
+        return None
+    g = read_csv(path)
+    if g["time_s"].size == 0:
+        return None
+    T, asked = w["period_s"], w.get("paddle_height_m") or w["height_m"]
+    t_end = float(g["time_s"].max())
+    c_g = waves.group_velocity_m_s(T, w["depth_m"], case["fluid"]["gravity_m_s2"])
+    out = {"asked_m": w["height_m"], "paddle_height_m": asked, "window_s": [t_end - HARMONIC_PERIODS * T, t_end],
+           "gauges": {}}
+    for name in dict.fromkeys(g["gauge"]):
+        if name == TARGET_GAUGE:
+            continue
+        sel = g["gauge"] == name
+        x = float(g["x_m"][sel][0])
+        arrival = w["start_time_s"] + w["ramp_periods"] * T + max(x - w["x_m"], 0.0) / c_g
+        height = height_at(g["time_s"][sel], g["eta_m"][sel], T) if t_end >= HARMONIC_PERIODS * T else math.nan
+        out["gauges"][str(name)] = {"x_m": x, "height_m": height, "ratio": height / w["height_m"],
+                                    "established": bool(arrival <= out["window_s"][0] + 1e-9)}
+    summary_path = run_dir / "summary.json"
+    summary = json.loads(summary_path.read_text())
+    summary["wave_heights"] = out
+    atomic_write_json(summary_path, summary)
+    return out

@@ -22,6 +22,10 @@ so its total stroke is the integral of c eta / (h + eta) over the wave.
   eta = H cn^2(2 K (t / T - 1/2) | m) for 0 <= t <= T at the paddle, zero before and after.
 * regular linear waves: omega^2 = g k tanh(k h), piston transfer function (Biesel 1951)
       H / S = 2 (cosh 2kh - 1) / (sinh 2kh + 2kh) = F(kh)
+* a train of cnoidal waves (regular waves with wavemaker.theory = "long_wave"): (G1) on
+  the periodic profile eta_t + H cn^2(2K (x / L - t / T) | m), ramped in, along the
+  paddle's periodic path (G2, CnoidalTrainMotion); for a wave of permanent form the law
+  carries no net water over a period (d xi = eta ds / h with s = xi - c t)
 * any transient target elevation eta(t) at the paddle, by linear theory at every
   frequency (wavemaker.theory = "linear"): the progressive wave of a piston moving as
   xi = X sin(omega t) is eta = F(kh) X cos(omega t) at its face, in phase with the paddle's
@@ -504,15 +508,18 @@ def breaking_warning(height_m: float, depth_m: float, wavelength_m: float | None
     return None
 
 
-def second_order_warning(height_m: float, wavelength_m: float, depth_m: float) -> str | None:
-    """A message when order = 2 is asked for beyond the second-order Stokes wave's range
-    (an Ursell number H L^2 / h^3 above 8 pi^2 / 3, Madsen 1971), else None."""
+def ursell_warning(height_m: float, wavelength_m: float, depth_m: float, order: int) -> str | None:
+    """A message when regular waves are asked for beyond the Stokes waves' range (an
+    Ursell number H L^2 / h^3 above 8 pi^2 / 3, Madsen 1971), else None: with order = 2
+    the second-order correction does not hold; with order 1 the wave is cnoidal, and a
+    sinusoidal paddle's wave beats along the tank with the free harmonics it sheds."""
     ursell = height_m * wavelength_m ** 2 / depth_m ** 3
     if ursell < SECOND_ORDER_URSELL_LIMIT:
         return None
-    return (f"order = 2: the Ursell number H L^2/h^3 = {ursell:.1f} is above the second-order "
-            f"limit {SECOND_ORDER_URSELL_LIMIT:.1f}; the second-order correction does not hold for "
-            f"this wave (a cnoidal wave is the better model)")
+    what = ("order = 2: the second-order correction does not hold for this wave" if order == 2
+            else "this wave is cnoidal, and a sinusoidal paddle's wave beats along the tank")
+    return (f"the Ursell number H L^2/h^3 = {ursell:.1f} is above {SECOND_ORDER_URSELL_LIMIT:.1f}: {what}; "
+            f"theory = \"long_wave\" makes a cnoidal train (Goring's law)")
 
 
 # ----------------------------------------------------------------- paddle motions
@@ -767,11 +774,114 @@ def regular_paddle(height_m: float, period_s: float, depth_m: float, ramp_period
     elif order == 2:
         second = madsen_second_stroke_m(height_m, k, depth_m)
     bound = stokes_bound_second_m(height_m, k, depth_m) if order == 2 else 0.0
-    warnings = [breaking_warning(height_m, depth_m, wavelength),
-                second_order_warning(height_m, wavelength, depth_m) if order == 2 else None]
+    warnings = [breaking_warning(height_m, depth_m, wavelength), ursell_warning(height_m, wavelength, depth_m, order)]
     text = (f"regular waves H = {height_m:g} m, T = {period_s:g} s in h = {depth_m:g} m "
             f"(L = {wavelength:.3f} m, stroke {stroke:.4f} m")
     text += (f"; second order ({second_order_theory.replace('_', '-')} theory): "
              f"{math.hypot(second, second_cos) * 1e3:.2f} mm at 2 omega)") if order == 2 else ")"
     return RegularMotion(stroke, 2.0 * math.pi / period_s, ramp_periods * period_s, text,
                          "; ".join(w for w in warnings if w) or None, second, bound, second_cos)
+
+
+@dataclass
+class CnoidalTrainMotion:
+    """A train of cnoidal waves made by Goring's law (G1), wavemaker.wave = "regular" with
+    theory = "long_wave": the paddle follows the depth-averaged velocity
+    c eta(xi, t) / (h + eta(xi, t)) of the periodic cnoidal wave at its own face, less that
+    velocity's mean over a period (the wave carries water; in a closed tank the paddle
+    must not walk away with it), ramped in by the half-cosine r(t) over ramp_s:
+        u(t) = r(t) (U(t) - U_mean),   U periodic, found on one period   (G2)
+    `period` holds one period of U - U_mean (velocity_m_s) and of its integral
+    (displacement_m, zero mean) on times `period_t_s`."""
+    wave: Cnoidal
+    period_t_s: np.ndarray
+    period_velocity_m_s: np.ndarray
+    mean_velocity_m_s: float
+    ramp_s: float
+    description: str
+    warning: str | None = None
+
+    def __post_init__(self):
+        self._T = self.wave.period_s
+        self._u = CubicSpline(self.period_t_s, self.period_velocity_m_s, bc_type="periodic")
+        self._x = self._u.antiderivative()
+        ramp_t = np.linspace(0.0, max(self.ramp_s, 1e-9), 4001)
+        ramp_u = np.array([self.velocity(t) for t in ramp_t])
+        self._ramp_t = ramp_t
+        self._ramp_x = np.concatenate([[0.0], np.cumsum(0.5 * (ramp_u[1:] + ramp_u[:-1]) * np.diff(ramp_t))])
+
+    def _periodic(self, t: float) -> float:
+        """The integral of U - U_mean from the start of the period t lies in (periodic:
+        U - U_mean has no mean)."""
+        return float(self._x(t % self._T))
+
+    def _ramp(self, t: float) -> float:
+        if self.ramp_s <= 0 or t >= self.ramp_s:
+            return 1.0
+        return 0.5 * (1.0 - math.cos(math.pi * t / self.ramp_s))
+
+    def velocity(self, t_s: float) -> float:
+        if t_s <= 0:
+            return 0.0
+        return self._ramp(t_s) * float(self._u(t_s % self._T))
+
+    def displacement(self, t_s: float) -> float:
+        if t_s <= 0:
+            return 0.0
+        if t_s <= self.ramp_s:
+            return float(np.interp(t_s, self._ramp_t, self._ramp_x))
+        return float(self._ramp_x[-1] + self._periodic(t_s) - self._periodic(self.ramp_s))
+
+    @property
+    def stroke_m(self) -> float:
+        x = self._x(np.linspace(0.0, self._T, 2001))
+        return float(x.max() - x.min())
+
+    @property
+    def max_speed_m_s(self) -> float:
+        return float(np.abs(self.period_velocity_m_s).max())
+
+    def face_elevation(self, depth_m: float, g_m_s2: float = 9.81):
+        """eta_0(t) of eq. (A1): Goring's law inverted, eta = h v / (c - v), with v the
+        paddle's velocity plus the ramped mean it leaves out."""
+        c = self.wave.celerity_m_s
+
+        def eta(t_s: float) -> float:
+            v = self.velocity(t_s) + (self._ramp(t_s) * self.mean_velocity_m_s if t_s > 0 else 0.0)
+            return depth_m * v / (c - v)
+        return eta
+
+
+def cnoidal_train_paddle(height_m: float, period_s: float, depth_m: float, ramp_periods: float = 2.0,
+                         g_m_s2: float = 9.81) -> CnoidalTrainMotion:
+    """Eq. (G2): the paddle of a train of cnoidal waves of height H and period T (a cnoidal
+    wave's own m, L and c from cnoidal_wave), by Goring's law on the paddle's own path:
+    xi(t) is the periodic solution of d xi / dt = c eta(xi, t) / (h + eta(xi, t)) - U_mean,
+    found by integrating over periods until the path closes. Raises ValueError when T is
+    too short for cnoidal theory."""
+    wave = cnoidal_wave(height_m, period_s, depth_m, g_m_s2)
+    c, L, T, h = wave.celerity_m_s, wave.wavelength_m, period_s, depth_m
+
+    def goring(t, xi):
+        eta = float(wave.elevation(xi / L - t / T))
+        return c * eta / (h + eta)
+
+    t = np.linspace(0.0, T, 2001)
+    mean, xi0 = 0.0, 0.0
+    for _ in range(6):   # the path's mean velocity and mean position, to a fixed point
+        sol = solve_ivp(lambda tt, y: [goring(tt, y[0]) - mean], (0.0, T), [xi0], t_eval=t,
+                        rtol=1e-10, atol=1e-13, max_step=T / 400)
+        xi = sol.y[0]
+        u = np.array([goring(tt, x) for tt, x in zip(t, xi)])
+        mean = float(np.trapezoid(u, t) / T)
+        xi0 -= float(np.trapezoid(xi, t) / T)
+    velocity = u - mean
+    velocity[-1] = velocity[0]
+    kh = linear_wavenumber(period_s, depth_m, g_m_s2) * depth_m
+    text = (f"cnoidal wave train H = {height_m:g} m, T = {period_s:g} s in h = {depth_m:g} m "
+            f"(m = 1 - {1 - wave.m:.3g}, L = {L:.3f} m, c = {c:.3f} m/s, long-wave paddle theory at "
+            f"kh = {kh:.2f}")
+    motion = CnoidalTrainMotion(wave, t, velocity, mean, ramp_periods * T, text + ")",
+                                breaking_warning(height_m, depth_m, L))
+    motion.description = text + f", stroke {motion.stroke_m:.4f} m)"
+    return motion

@@ -351,6 +351,9 @@ class WavemakerCfg(Strict):
     "long_wave" (Goring's law, the velocity uniform over the depth), "linear" (every
     frequency of the target through the piston transfer function of its own kh; waves.py
     eq. L1) or "auto" (solitary: long_wave; cnoidal: long_wave below kh = 0.5, else linear).
+    For regular waves theory "long_wave" makes a train of cnoidal waves of height_m and
+    period_s by Goring's law (waves.py eq. G2: for shallow water, where a sinusoidal
+    paddle's wave is not the asked one); "auto" and "linear" give Biesel's sinusoid.
     order (regular waves): 1 (linear) or 2 (a second-order correction, so that no free
     second harmonic travels down the tank), by second_order_theory "full" (the
     second-order problem with the evanescent modes, Schaffer 1996; waves.py eq. W4) or
@@ -402,6 +405,9 @@ class WavemakerCfg(Strict):
             raise ValueError(f"target_x_m = {self.target_x_m:g} m lies behind the paddle's face (x_m = {self.x_m:g} m)")
         if self.order == 2 and self.wave != "regular":
             raise ValueError(f"order = 2 is for wave = \"regular\", not \"{self.wave}\"")
+        if self.order == 2 and self.theory == "long_wave":
+            raise ValueError("order = 2 is for regular waves by linear theory; theory = \"long_wave\" makes "
+                             "them a cnoidal train by Goring's law, whose harmonics it already holds")
         if self.depth_m > self.y_max_m - self.y_min_m:
             raise ValueError("depth_m is deeper than the paddle is high (y_max_m - y_min_m)")
         return self
