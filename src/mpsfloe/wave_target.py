@@ -368,10 +368,10 @@ def report_gauge_heights(run_dir: Path) -> dict | None:
     g = read_csv(path)
     if g["time_s"].size == 0:
         return None
-    T, asked = w["period_s"], w.get("paddle_height_m") or w["height_m"]
+    T = w["period_s"]
     t_end = float(g["time_s"].max())
     c_g = waves.group_velocity_m_s(T, w["depth_m"], case["fluid"]["gravity_m_s2"])
-    out = {"asked_m": w["height_m"], "paddle_height_m": asked, "window_s": [t_end - HARMONIC_PERIODS * T, t_end],
+    out = {"asked_m": w["height_m"], "paddle_height_m": w.get("paddle_height_m") or w["height_m"], "window_s": [t_end - HARMONIC_PERIODS * T, t_end],
            "gauges": {}}
     for name in dict.fromkeys(g["gauge"]):
         if name == TARGET_GAUGE:

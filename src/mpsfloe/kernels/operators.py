@@ -189,6 +189,14 @@ def laplacian_scalar(pos_m, phi, ptr, idx, re_m, n0, lambda_m2):
 
 
 @njit(cache=True, inline="always")
+def _well_posed(det, n0):
+    """Whether a moment matrix of determinant det may be inverted for the corrective
+    matrix: the neighbourhood is not too one-sided (det above a quarter of the full
+    lattice's (n0 / 2)^2); else the plain model's 2/n0 I stands."""
+    return det > 0.25 * (0.5 * n0) ** 2
+
+
+@njit(cache=True, inline="always")
 def _gradient_row(pos_m, phi, ref_i, ptr, idx, re_m, n0, role, corrected, i):
     """<grad phi>_i with the reference ref_i (gradient_scalar), as (x, y)."""
     gx = 0.0
@@ -214,7 +222,7 @@ def _gradient_row(pos_m, phi, ref_i, ptr, idx, re_m, n0, role, corrected, i):
             mxy += w * dx * dy / r2
             myy += w * dy * dy / r2
     det = mxx * myy - mxy * mxy
-    if corrected and det > 0.25 * (0.5 * n0) ** 2:
+    if corrected and _well_posed(det, n0):
         return (myy * gx - mxy * gy) / det, (mxx * gy - mxy * gx) / det
     return 2.0 / n0 * gx, 2.0 / n0 * gy
 
@@ -307,7 +315,7 @@ def gradient_from_minimum(pos_m, phi, ptr, idx, re_m, n0, role, corrected, zero_
         gx = ax - m * bx
         gy = ay - m * by
         det = mxx * myy - mxy * mxy
-        if corrected and det > 0.25 * (0.5 * n0) ** 2:
+        if corrected and _well_posed(det, n0):
             out[i, 0] = (myy * gx - mxy * gy) / det
             out[i, 1] = (mxx * gy - mxy * gx) / det
         else:
@@ -479,7 +487,7 @@ def corrective_matrices(pos_m, ptr, idx, re_m, n0, role, corrected_rows):
                 mxy += w * dx * dy / r2
                 myy += w * dy * dy / r2
         det = mxx * myy - mxy * mxy
-        if corrected_rows[i] and det > 0.25 * (0.5 * n0) ** 2:
+        if corrected_rows[i] and _well_posed(det, n0):
             out[i, 0] = myy / det
             out[i, 1] = -mxy / det
             out[i, 2] = mxx / det
