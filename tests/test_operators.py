@@ -101,6 +101,42 @@ def test_divergence_of_linear_velocity():
     assert abs(div[c] - 1.5) < 1e-9
 
 
+def test_corrected_divergence_is_exact_at_the_surface_and_off_the_lattice():
+    """A divergence-free strain u = (c x, -c y) (the horizontal strain of a wave at its
+    surface): the plain model reads a false divergence at the top row of a lattice (its
+    neighbourhood is one-sided, the moments anisotropic) and on a shaken lattice; the
+    corrected model (mps.divergence_model = "corrected") is exact there, as it is for a
+    uniform expansion, and is the plain model at the ideal lattice's interior."""
+    d = 0.01
+    n0, _ = lattice_constants(2.1)
+    pos, c, nl = _lattice(d)
+    keep = pos[:, 1] <= 0.2 + 1e-9                      # the lower half: a free surface at y = 0.2
+    pos = pos[keep]
+    nl.build(pos)
+    kind = np.full(len(pos), FLUID, np.int8)
+    top = np.flatnonzero((np.abs(pos[:, 1] - 0.2) < 1e-9) & (np.abs(pos[:, 0] - 0.3) < 5 * d))
+    strain = np.column_stack([3.0 * (pos[:, 0] - 0.3), -3.0 * (pos[:, 1] - 0.2)])
+    plain = divergence_vector(pos, strain, nl.ptr, nl.idx, 2.1 * d, n0, roles(kind))
+    corrected = divergence_vector(pos, strain, nl.ptr, nl.idx, 2.1 * d, n0, roles(kind), True)
+    assert np.abs(plain[top]).min() > 0.5                   # of the strain rate 3 /s
+    assert np.abs(corrected[top]).max() < 1e-9
+    expansion = 0.7 * (pos - np.array([0.3, 0.2]))
+    assert np.allclose(divergence_vector(pos, expansion, nl.ptr, nl.idx, 2.1 * d, n0, roles(kind), True)[top],
+                       1.4, atol=1e-9)
+    shaken, nls, _ = _shaken_lattice(d, 3)
+    kind = np.full(len(shaken), FLUID, np.int8)
+    inner = np.flatnonzero(np.hypot(shaken[:, 0] - 0.3, shaken[:, 1] - 0.2) < 8 * d)
+    strain = np.column_stack([3.0 * shaken[:, 0], -3.0 * shaken[:, 1]])
+    assert np.abs(divergence_vector(shaken, strain, nls.ptr, nls.idx, 2.1 * d, n0, roles(kind), True)[inner]).max() < 1e-9
+    assert np.abs(divergence_vector(shaken, strain, nls.ptr, nls.idx, 2.1 * d, n0, roles(kind))[inner]).max() > 0.1
+    pos0, c0, nl0 = _lattice(d)
+    kind0 = np.full(len(pos0), FLUID, np.int8)
+    wave = np.column_stack([np.cos(30 * pos0[:, 0]) * pos0[:, 1], np.sin(20 * pos0[:, 1])])
+    a = divergence_vector(pos0, wave, nl0.ptr, nl0.idx, 2.1 * d, n0, roles(kind0))
+    b = divergence_vector(pos0, wave, nl0.ptr, nl0.idx, 2.1 * d, n0, roles(kind0), True)
+    assert abs(a[c0] - b[c0]) < 1e-9 * max(abs(a[c0]), 1.0)
+
+
 def test_neighbor_list_matches_brute_force():
     rng = np.random.default_rng(1)
     pos = rng.random((400, 2))

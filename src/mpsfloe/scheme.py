@@ -164,7 +164,9 @@ class SpacePotentialSurface:
     set to zero, as in OpenMPS: nothing holds the surface rows together) or "divergence"
     (b_i = -<div u*>_i / dt, the velocity-divergence source of the mixed form, Tanaka &
     Masunaga 2010: the deficient rows are kept from expanding or compressing without
-    reading their deficit as a density error), with |<div u*>_i| held at
+    reading their deficit as a density error; mps.divergence_model as the mixed source's:
+    the plain model reads a wave's horizontal strain at the one-sided surface rows as a
+    divergence and the source resists it, "corrected" does not), with |<div u*>_i| held at
     mps.space_potential_divergence_limit_1_s (10 /s): the surface layer of still water
     moves at a few tenths of a per second, and the source keeps it together; splashes
     and closing cavities in a dam break reach hundreds, where the unlimited source, with
@@ -194,8 +196,9 @@ class SpacePotentialSurface:
 
     def __init__(self, model: Model, laplacian_code: int, extrapolated: bool = False,
                  divergence_source: bool = False, blend: tuple[float, float] = (1.0, 1.0),
-                 divergence_limit_1_s: float = 10.0):
+                 divergence_limit_1_s: float = 10.0, corrected_divergence: bool = False):
         self.n0 = model.n0_nd
+        self.corrected_divergence = corrected_divergence
         self.blend = blend
         self.divergence_limit_1_s = divergence_limit_1_s
         self.re_nd_m = model.re_nd_m
@@ -211,7 +214,7 @@ class SpacePotentialSurface:
         return cls(model, STAGES["laplacian"][1][case.mps.laplacian].code,
                    case.mps.space_potential_pressure == "extrapolated",
                    case.mps.space_potential_source == "divergence", case.mps.space_potential_blend,
-                   case.mps.space_potential_divergence_limit_1_s)
+                   case.mps.space_potential_divergence_limit_1_s, case.mps.divergence_model == "corrected")
 
     def detect(self, s, role, nlist) -> np.ndarray:
         return np.zeros(s.count, dtype=bool)
@@ -231,7 +234,8 @@ class SpacePotentialSurface:
         scheme_source (the scheme's own) blended with the space potential source by
         n*/n0 over mps.space_potential_blend."""
         if self.divergence_source:
-            div = divergence_vector(s.pos_m, s.vel_m_s, nlist.near.ptr, nlist.near.idx, self.re_nd_m, self.n0, role)
+            div = divergence_vector(s.pos_m, s.vel_m_s, nlist.near.ptr, nlist.near.idx, self.re_nd_m, self.n0, role,
+                                    self.corrected_divergence)
             spp = -np.clip(div, -self.divergence_limit_1_s, self.divergence_limit_1_s) / dt_s
         else:
             spp = np.zeros(s.count)
@@ -260,18 +264,22 @@ class DensitySource:
 
 class MixedSource(DensitySource):
     """b_i = gamma (n*_i - n0) / (n0 dt^2) - <div u*>_i / dt (Tanaka & Masunaga 2010,
-    J. Comput. Phys. 229: 4279)."""
+    J. Comput. Phys. 229: 4279); <div u*> the plain MPS model or, with
+    mps.divergence_model = "corrected", the corrective matrix's (exact for a linear
+    velocity field on any arrangement; kernels/operators.divergence_vector)."""
 
-    def __init__(self, n0: float, relaxation: float, re_m: float):
+    def __init__(self, n0: float, relaxation: float, re_m: float, corrected_divergence: bool = False):
         super().__init__(n0, relaxation)
         self.re_m = re_m
+        self.corrected_divergence = corrected_divergence
 
     @classmethod
     def from_case(cls, case, model: Model):
-        return cls(model.n0_nd, case.mps.pressure_relaxation, model.re_nd_m)
+        return cls(model.n0_nd, case.mps.pressure_relaxation, model.re_nd_m, case.mps.divergence_model == "corrected")
 
     def rhs(self, s, role, nlist, dt_s: float) -> np.ndarray:
-        div = divergence_vector(s.pos_m, s.vel_m_s, nlist.near.ptr, nlist.near.idx, self.re_m, self.n0, role)
+        div = divergence_vector(s.pos_m, s.vel_m_s, nlist.near.ptr, nlist.near.idx, self.re_m, self.n0, role,
+                                self.corrected_divergence)
         return super().rhs(s, role, nlist, dt_s) - div / dt_s
 
 

@@ -105,7 +105,10 @@ class MPSCfg(Strict):
     n*/n0 <= lo takes space_potential_source, one with n*/n0 >= hi the scheme's own
     source, linearly between (scheme.SpacePotentialSurface); [1, 1], the paper's, gives
     every n* < n0 the space potential source. space_potential_divergence_limit_1_s: the
-    largest |div u*| the "divergence" source answers (it is held there beyond)."""
+    largest |div u*| the "divergence" source answers (it is held there beyond).
+    divergence_model: the velocity divergence of the mixed source and of the space
+    potential's "divergence" source, "plain" (D/n0) or "corrected" (with the corrective
+    matrix, exact for a linear velocity field; kernels/operators.divergence_vector)."""
     scheme: Literal["standard", "refined"] = "refined"
     radius_number_density_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 2.1
     radius_laplacian_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 3.1
@@ -114,6 +117,7 @@ class MPSCfg(Strict):
     space_potential_pressure: Literal["zero", "extrapolated"] = "zero"
     space_potential_source: Literal["zero", "divergence"] = "zero"
     space_potential_divergence_limit_1_s: Annotated[float, Field(strict=True, gt=0, allow_inf_nan=False)] = 10.0
+    divergence_model: Literal["plain", "corrected"] = "plain"
     space_potential_blend: tuple[Annotated[float, Field(strict=True, ge=0.5, le=1.0)],
                                  Annotated[float, Field(strict=True, ge=0.5, le=1.0)]] = (1.0, 1.0)
     source_term: StrictStr = "density"

@@ -411,16 +411,28 @@ def strain_rate_magnitude(pos_m, vel_m_s, role, body, ptr, idx, re_m, n0):
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH)
-def divergence_vector(pos_m, vel_m_s, ptr, idx, re_m, n0, role):
+def divergence_vector(pos_m, vel_m_s, ptr, idx, re_m, n0, role, corrected=False):
     """<div u>_i = D/n0 sum_j (u_j - u_i) . r_ij w_ij / |r_ij|^2 (the MPS divergence model),
-    over the GRADIENT-role particles and neighbours (zero for dummies)."""
+    over the GRADIENT-role particles and neighbours (zero for dummies). corrected: the
+    trace of the velocity gradient with the corrective matrix, tr(sum_j (u_j - u_i) (x)
+    (C_i r_ij) w_ij / r^2), C_i = (sum_j w_ij r_ij (x) r_ij / r^2)^-1 (Khayyer & Gotoh
+    2011), where the neighbourhood is not too one-sided (_well_posed), else D/n0: exact
+    for any linear velocity field, where the plain model reads (D/n0) M_i : grad u, which
+    on an anisotropic neighbourhood (the surface rows, a strained lattice) is not zero for
+    a divergence-free field with a strain rate."""
     n = pos_m.shape[0]
     out = np.zeros(n)
     a = 2.0 / n0
     for i in prange(n):
         if (role[i] & GRADIENT) == 0:
             continue
-        s = 0.0
+        gxx = 0.0   # sum_j (u_j - u_i)_x dx w / r^2, and so on
+        gxy = 0.0
+        gyx = 0.0
+        gyy = 0.0
+        mxx = 0.0
+        mxy = 0.0
+        myy = 0.0
         for k in range(ptr[i], ptr[i + 1]):
             j = idx[k]
             if (role[j] & GRADIENT) == 0:
@@ -431,8 +443,21 @@ def divergence_vector(pos_m, vel_m_s, ptr, idx, re_m, n0, role):
             w = weight(np.sqrt(r2), re_m)
             if w == 0.0:
                 continue
-            s += ((vel_m_s[j, 0] - vel_m_s[i, 0]) * dx + (vel_m_s[j, 1] - vel_m_s[i, 1]) * dy) * w / r2
-        out[i] = a * s
+            du = (vel_m_s[j, 0] - vel_m_s[i, 0]) * w / r2
+            dv = (vel_m_s[j, 1] - vel_m_s[i, 1]) * w / r2
+            gxx += du * dx
+            gxy += du * dy
+            gyx += dv * dx
+            gyy += dv * dy
+            if corrected:
+                mxx += w * dx * dx / r2
+                mxy += w * dx * dy / r2
+                myy += w * dy * dy / r2
+        det = mxx * myy - mxy * mxy
+        if corrected and _well_posed(det, n0):
+            out[i] = (gxx * myy - gxy * mxy - gyx * mxy + gyy * mxx) / det
+        else:
+            out[i] = a * (gxx + gyy)
     return out
 
 
