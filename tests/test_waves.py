@@ -997,6 +997,49 @@ def test_flume_second_harmonic_of_a_synthetic_record(tmp_path):
         flume_second_harmonic(tmp_path, periods=5, start_s=5.0)
 
 
+def test_second_harmonic_against_first_order_of_synthetic_records(tmp_path):
+    """validation.second_harmonic_against_first_order on two records made by hand at 28
+    gauges: an incident first harmonic damped at 0.05 /m with a 5 % reflection, a bound
+    second harmonic locked to the incident train, and a free one damped at 0.2 /m whose
+    second-order run carries a tenth of the first-order run's, turned by 0.3 rad: the
+    free share, the fitted free wavenumber and damping, the incident height and the
+    reflection at the paddle's face, and the second-order motion's own free wave (F2 - F1,
+    its size against |F1| and its phase against -F1) come back."""
+    import csv
+    import json
+    from mpsfloe.validation import second_harmonic_against_first_order
+    H, T, h = 0.049, 1.2, 0.2
+    k, k2 = waves.linear_wavenumber(T, h), waves.linear_wavenumber(T / 2, h)
+    omega = 2 * math.pi / T
+    x = np.round(0.4 + 0.1 * np.arange(28), 2)
+    t = np.arange(0.0, 16.0, 0.01)
+    inc = 0.48 * H * np.exp(-1j * (k - 0.05j) * x)
+    ref = 0.05 * 0.48 * H * np.exp(1j * (k + 0.05j) * (x - x[-1]))
+    f1 = 0.06 * H * np.exp(-1j * (k2 - 0.2j) * x)
+    for run, share in (("one", 1.0), ("two", 0.1 * np.exp(0.3j))):
+        d = tmp_path / run
+        d.mkdir()
+        (d / "case.json").write_text(json.dumps({"wavemaker": {"depth_m": h, "height_m": H, "period_s": T,
+                                                               "order": 1 if run == "one" else 2, "x_m": 0.3}}))
+        z2 = 2.5 * inc ** 2 + share * f1
+        with open(d / "gauges.csv", "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["time_s", "gauge", "x_m", "eta_m"])
+            for i, xi in enumerate(x):
+                eta = np.real((inc[i] + ref[i]) * np.exp(1j * omega * t) + z2[i] * np.exp(2j * omega * t))
+                w.writerows([f"{tt:.2f}", f"G{i}", xi, e] for tt, e in zip(t, eta))
+    r = second_harmonic_against_first_order(tmp_path / "one", tmp_path / "two", 8.0, 6)
+    assert r["free_share"] == pytest.approx(0.1, abs=1e-3)
+    assert r["free_wavenumber_rel"] == pytest.approx(1.0, abs=1e-3) and r["free_decay_1_m"] == pytest.approx(0.2, abs=1e-3)
+    assert r["first"]["free_height_rel"] == pytest.approx(0.12 * math.exp(-0.2 * 0.3), rel=1e-3)
+    assert r["first"]["reflection"] == pytest.approx(0.05, abs=1e-3)
+    assert r["first"]["incident_rel"] == pytest.approx(0.96 * math.exp(-0.05 * 0.3), rel=1e-3)
+    own = 0.1 * np.exp(0.3j) - 1.0
+    assert r["second_order_free_over_needed"] == pytest.approx(abs(own), rel=1e-3)
+    assert r["second_order_phase_error_deg"] == pytest.approx(math.degrees(np.angle(-own)), abs=0.1)
+    assert r["first"]["residual_rel"] < 1e-4 and r["second"]["residual_rel"] < 1e-4
+
+
 def test_second_harmonic_split_standard_error_is_the_scatter():
     """validation.second_harmonic_split's standard error of |F|: over 2,000 draws of a
     complex noise of 1 mm rms added to a bound and a free second harmonic at six gauges,

@@ -1110,6 +1110,87 @@ def flume_second_harmonic(run_dir: Path, periods: int = 5, start_s: float = 3.0)
             "residual_rel": 2.0 * fit["residual_rms_m"] / H}
 
 
+def _gauge_harmonics(run_dir: Path, start_s: float, periods: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+    """Every gauge's x and complex amplitudes Z1, Z2 at omega and 2 omega over the
+    `periods` whole periods from start_s (waves.complex_amplitude), and the wavemaker."""
+    wm = json.loads((Path(run_dir) / "case.json").read_text())["wavemaker"]
+    omega = 2.0 * math.pi / wm["period_s"]
+    g = read_csv(Path(run_dir) / "gauges.csv")
+    t_end = start_s + periods * wm["period_s"]
+    if t_end > float(g["time_s"].max()) + 1e-6:
+        raise ValueError(f"the window {start_s:g}-{t_end:g} s runs past the record's end "
+                         f"({float(g['time_s'].max()):g} s)")
+    xs, z1, z2 = [], [], []
+    for name in dict.fromkeys(g["gauge"]):
+        sel = (g["gauge"] == name) & (g["time_s"] >= start_s - 1e-9) & (g["time_s"] <= t_end + 1e-9)
+        t, eta = g["time_s"][sel], g["eta_m"][sel]
+        xs.append(float(g["x_m"][sel][0]))
+        z1.append(waves.complex_amplitude(t, eta, omega))
+        z2.append(waves.complex_amplitude(t, eta, 2.0 * omega))
+    return np.array(xs), np.array(z1), np.array(z2), wm
+
+
+def damped_wavenumber_fit(x_m: np.ndarray, z: np.ndarray, k_1_m: float, columns, spread: float = 0.15,
+                          decay_max_1_m: float = 0.6) -> tuple[complex, np.ndarray, float]:
+    """The complex wavenumber kappa = k_r - i alpha (k_r within k_1_m (1 +- spread), alpha
+    in 0..decay_max_1_m, on a 301 x 61 grid) whose least-squares fit z = A(kappa) c has
+    the least residual; columns(kappa) gives A's columns. Returns (kappa, c, rms
+    residual)."""
+    best = None
+    for kr in np.linspace((1.0 - spread) * k_1_m, (1.0 + spread) * k_1_m, 301):
+        for alpha in np.linspace(0.0, decay_max_1_m, 61):
+            a = np.column_stack(columns(kr - 1j * alpha))
+            c, *_ = np.linalg.lstsq(a, z, rcond=None)
+            res = float(np.sqrt(np.mean(np.abs(z - a @ c) ** 2)))
+            if best is None or res < best[2]:
+                best = (complex(kr, -alpha), c, res)
+    return best
+
+
+def second_harmonic_against_first_order(first_dir: Path, second_dir: Path, start_s: float, periods: int) -> dict:
+    """The free second harmonic a second-order paddle leaves as a share of the one the
+    first-order paddle makes, from two runs of one wave with the same gauges (session 29;
+    many gauges, e.g. every 0.1 m): each run's first harmonic fitted as an incident and a
+    reflected train, damped, I e^(-i kappa1 x) + R e^(i kappa1 (x - x_end)); its second
+    harmonic as the bound part locked to the incident train, b (I e^(-i kappa1 x))^2, plus
+    a free train F e^(-i kappa2 x). kappa2 (its wavelength and its damping, which the
+    scheme sets, not linear theory) is fitted on the first-order run, where the free train
+    is strong, and kept for the second-order run, so both free amplitudes are read the
+    same way; the share is |F2| / |F1|, the heights 2|F| e^(-alpha2 x_face) / H at the
+    paddle's face. Also the phase between F2 - F1 (the second-order motion's own free
+    wave) and -F1, and its amplitude against |F1|: what the second-order motion made
+    of the free wave it was to cancel."""
+    out, trains = {}, {}
+    for label, run in (("first", first_dir), ("second", second_dir)):
+        x, z1, z2, wm = _gauge_harmonics(run, start_s, periods)
+        H, T, h = wm["height_m"], wm["period_s"], wm["depth_m"]
+        k1 = waves.linear_wavenumber(T, h)
+        kappa1, (inc, ref), res1 = damped_wavenumber_fit(
+            x, z1, k1, lambda kp: [np.exp(-1j * kp * x), np.exp(1j * np.conj(kp) * (x - x[-1]))],
+            spread=0.1, decay_max_1_m=0.2)
+        trains[label] = (x, inc * np.exp(-1j * kappa1 * x), z2)
+        out[label] = {"order": wm["order"], "incident_rel": 2.0 * abs(inc) * math.exp(kappa1.imag * wm["x_m"]) / H,
+                      "reflection": abs(ref) / abs(inc), "first_wavenumber_rel": kappa1.real / k1,
+                      "first_residual_rel": 2.0 * res1 / H}
+    x, incident, z2 = trains["first"]
+    k2 = waves.linear_wavenumber(T / 2.0, h)
+    kappa2, _, _ = damped_wavenumber_fit(x, z2, k2, lambda kp: [incident ** 2, np.exp(-1j * kp * x)])
+    for label in ("first", "second"):
+        x, incident, z2 = trains[label]
+        fit = second_harmonic_split(x, incident, z2, kappa2)
+        out[label].update({"free": fit["free_m"],
+                           "free_height_rel": 2.0 * abs(fit["free_m"]) * math.exp(kappa2.imag * wm["x_m"]) / H,
+                           "free_height_se_rel": 2.0 * fit["free_standard_error_m"] * math.exp(kappa2.imag * wm["x_m"]) / H,
+                           "residual_rel": 2.0 * fit["residual_rms_m"] / H})
+    f1, f2 = out["first"].pop("free"), out["second"].pop("free")
+    own = f2 - f1
+    return {**out, "free_wavenumber_rel": kappa2.real / k2, "free_decay_1_m": -kappa2.imag,
+            "free_share": abs(f2) / abs(f1), "second_order_free_over_needed": abs(own) / abs(f1),
+            "second_order_phase_error_deg": math.degrees(float(np.angle(own / -f1))),
+            "free_first_order_theory_rel": 2.0 * math.hypot(*waves.full_second_stroke_m(H, T, h))
+            * float(waves.biesel_piston_ratio(k2, h)) / H, "gauges": len(x), "window_s": [start_s, start_s + periods * T]}
+
+
 def plot_second_harmonic(results: dict[str, dict], path: Path) -> None:
     """Per wave (validation's SECOND_ORDER_WAVES): the second harmonic's height along the
     flume with each paddle (SECOND_ORDER_PADDLES), beside the bound harmonic of the
