@@ -1436,7 +1436,9 @@ SLOSHING_RUNS = {"standard, d = 1 cm": (0.01, ['mps.scheme="standard"']),
                      (0.01, ['mps.scheme="refined"', "mps.split_head_d=1.0", 'particles.arrangement="square"']),
                  "refined, the wave cases' corrected pair form, a cap of two spacings and square start, d = 1 cm":
                      (0.01, WAVE_CASES_GRADIENT),
-                 "the same, d = 0.5 cm": (0.005, WAVE_CASES_GRADIENT)}
+                 "the same, d = 0.5 cm": (0.005, WAVE_CASES_GRADIENT),
+                 "the wave_flume's stages (the same with the corrected divergence model), d = 1 cm":
+                     (0.01, [*WAVE_CASES_GRADIENT, 'mps.divergence_model="corrected"'])}
 
 
 def validate_all(out_dir: Path, only=None) -> dict:
@@ -1530,6 +1532,8 @@ def validate_all(out_dir: Path, only=None) -> dict:
             flumes = (("standard", ['mps.scheme="standard"']),
                       ("standard, no collisions", ['mps.scheme="standard"', 'mps.collision="off"']),
                       ("refined", ['mps.scheme="refined"']),
+                      ("refined, the plain divergence model (session 28)",
+                       ['mps.scheme="refined"', 'mps.divergence_model="plain"']),
                       ("refined, the plain pair form, a cap of one spacing (session 26)",
                        ['mps.scheme="refined"', 'mps.split_pair_matrix="plain"', "mps.split_head_d=1.0"]),
                       ("refined, the plain pair form, the preset's 2 cm cap",
