@@ -1535,9 +1535,11 @@ def validate_all(out_dir: Path, only=None) -> dict:
                       ("refined, the plain divergence model (session 28)",
                        ['mps.scheme="refined"', 'mps.divergence_model="plain"']),
                       ("refined, the plain pair form, a cap of one spacing (session 26)",
-                       ['mps.scheme="refined"', 'mps.split_pair_matrix="plain"', "mps.split_head_d=1.0"]),
+                       ['mps.scheme="refined"', 'mps.split_pair_matrix="plain"', "mps.split_head_d=1.0",
+                        'mps.divergence_model="plain"']),
                       ("refined, the plain pair form, the preset's 2 cm cap",
-                       ['mps.scheme="refined"', 'mps.split_pair_matrix="plain"', "mps.split_head_d=2.0"]))
+                       ['mps.scheme="refined"', 'mps.split_pair_matrix="plain"', "mps.split_head_d=2.0",
+                        'mps.divergence_model="plain"']))
             summary["flume"] = {label: run_flume(Path(tmp) / f"flume_{n}", overrides=over)
                                 for n, (label, over) in enumerate(flumes)}
         if "second_order" in wanted:
