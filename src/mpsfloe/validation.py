@@ -1057,59 +1057,6 @@ def run_flume_second_harmonic(run_dir: Path, order: int, start_s: float, periods
     return flume_second_harmonic(run_dir, periods, start_s)
 
 
-def flume_second_harmonic(run_dir: Path, periods: int = 5, start_s: float = 3.0) -> dict:
-    """A regular-wave run's second harmonic split into bound and free parts
-    (second_harmonic_split) over the `periods` whole periods from start_s, from the gauges
-    that the free harmonic has reached by start_s: it travels at its own group velocity
-    c_g(2 omega), slower than the first harmonic's, from the paddle's face once the ramp is
-    over, so a gauge x from the face counts if x <= c_g(2 omega) (start_s - ramp). Returns
-    the bound coefficient against the second-order Stokes wave's B2 / a^2
-    (waves.stokes_bound_second_m), the free harmonic's height 2 |F| as a share of H and
-    against the free harmonic a first-order piston makes (the full second-order theory's
-    paddle amplitude |X2| that cancels it, waves.full_second_stroke_m, makes F(k2 h) |X2|
-    through the piston's transfer function at 2 omega, and the first-order paddle makes
-    the same with the opposite sign); the case's wave, scheme and second-order theory. A window
-    past the record's end, or fewer than three gauges reached, is refused (ValueError)."""
-    case = json.loads((Path(run_dir) / "case.json").read_text())
-    wm = case["wavemaker"]
-    h, H, T = wm["depth_m"], wm["height_m"], wm["period_s"]
-    omega = 2.0 * math.pi / T
-    k = waves.linear_wavenumber(T, h)
-    k2 = waves.linear_wavenumber(T / 2.0, h)
-    reach_m = waves.group_velocity_m_s(T / 2.0, h) * (start_s - wm["ramp_periods"] * T)
-    g = read_csv(Path(run_dir) / "gauges.csv")
-    t_end = start_s + periods * T
-    if t_end > float(g["time_s"].max()) + 1e-6:
-        raise ValueError(f"the window {start_s:g}-{t_end:g} s runs past the record's end "
-                         f"({float(g['time_s'].max()):g} s)")
-    xs, z1, z2 = [], [], []
-    for name in dict.fromkeys(g["gauge"]):
-        sel = (g["gauge"] == name) & (g["time_s"] >= start_s - 1e-9) & (g["time_s"] <= t_end + 1e-9)
-        x = float(g["x_m"][sel][0])
-        if x - wm["x_m"] > reach_m:
-            continue
-        t, eta = g["time_s"][sel], g["eta_m"][sel]
-        xs.append(x)
-        z1.append(waves.complex_amplitude(t, eta, omega))
-        z2.append(waves.complex_amplitude(t, eta, 2.0 * omega))
-    if len(xs) < 3:
-        raise ValueError(f"the free second harmonic has reached {len(xs)} gauges by {start_s:g} s "
-                         f"({reach_m:.2f} m from the paddle); start later")
-    fit = second_harmonic_split(np.array(xs), np.array(z1), np.array(z2), k2)
-    stokes_m = waves.stokes_bound_second_m(H, k, h)
-    free_first_order = math.hypot(*waves.full_second_stroke_m(H, T, h)) * float(waves.biesel_piston_ratio(k2, h))
-    return {"order": wm["order"], "second_order_theory": wm.get("second_order_theory", "long_wave"),
-            "scheme": case["mps"]["scheme"], "spacing_m": case["particles"]["spacing_m"],
-            "kh": k * h, "window_s": [start_s, t_end], "x_m": xs,
-            "first_height_rel": [2.0 * abs(z) / H for z in z1], "second_height_rel": [2.0 * abs(z) / H for z in z2],
-            "bound_over_stokes": abs(fit["bound_coefficient_1_m"]) / (stokes_m / (H / 2.0) ** 2),
-            "free_height_rel": 2.0 * abs(fit["free_m"]) / H,
-            "free_height_se_rel": 2.0 * fit["free_standard_error_m"] / H,
-            "free_first_order_theory_rel": 2.0 * free_first_order / H,
-            "stokes_bound_rel": 2.0 * stokes_m / H,
-            "residual_rel": 2.0 * fit["residual_rms_m"] / H}
-
-
 def _gauge_harmonics(run_dir: Path, start_s: float, periods: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
     """Every gauge's x and complex amplitudes Z1, Z2 at omega and 2 omega over the
     `periods` whole periods from start_s (waves.complex_amplitude), and the wavemaker."""
@@ -1128,6 +1075,47 @@ def _gauge_harmonics(run_dir: Path, start_s: float, periods: int) -> tuple[np.nd
         z1.append(waves.complex_amplitude(t, eta, omega))
         z2.append(waves.complex_amplitude(t, eta, 2.0 * omega))
     return np.array(xs), np.array(z1), np.array(z2), wm
+
+
+def flume_second_harmonic(run_dir: Path, periods: int = 5, start_s: float = 3.0) -> dict:
+    """A regular-wave run's second harmonic split into bound and free parts
+    (second_harmonic_split) over the `periods` whole periods from start_s, from the gauges
+    that the free harmonic has reached by start_s: it travels at its own group velocity
+    c_g(2 omega), slower than the first harmonic's, from the paddle's face once the ramp is
+    over, so a gauge x from the face counts if x <= c_g(2 omega) (start_s - ramp). Returns
+    the bound coefficient against the second-order Stokes wave's B2 / a^2
+    (waves.stokes_bound_second_m), the free harmonic's height 2 |F| as a share of H and
+    against the free harmonic a first-order piston makes (the full second-order theory's
+    paddle amplitude |X2| that cancels it, waves.full_second_stroke_m, makes F(k2 h) |X2|
+    through the piston's transfer function at 2 omega, and the first-order paddle makes
+    the same with the opposite sign); the case's wave, scheme and second-order theory. A window
+    past the record's end, or fewer than three gauges reached, is refused (ValueError)."""
+    case = json.loads((Path(run_dir) / "case.json").read_text())
+    wm = case["wavemaker"]
+    h, H, T = wm["depth_m"], wm["height_m"], wm["period_s"]
+    k = waves.linear_wavenumber(T, h)
+    k2 = waves.linear_wavenumber(T / 2.0, h)
+    reach_m = waves.group_velocity_m_s(T / 2.0, h) * (start_s - wm["ramp_periods"] * T)
+    t_end = start_s + periods * T
+    x_all, z1_all, z2_all, _ = _gauge_harmonics(run_dir, start_s, periods)
+    reached = x_all - wm["x_m"] <= reach_m
+    xs, z1, z2 = x_all[reached].tolist(), z1_all[reached], z2_all[reached]
+    if len(xs) < 3:
+        raise ValueError(f"the free second harmonic has reached {len(xs)} gauges by {start_s:g} s "
+                         f"({reach_m:.2f} m from the paddle); start later")
+    fit = second_harmonic_split(np.array(xs), z1, z2, k2)
+    stokes_m = waves.stokes_bound_second_m(H, k, h)
+    free_first_order = math.hypot(*waves.full_second_stroke_m(H, T, h)) * float(waves.biesel_piston_ratio(k2, h))
+    return {"order": wm["order"], "second_order_theory": wm.get("second_order_theory", "long_wave"),
+            "scheme": case["mps"]["scheme"], "spacing_m": case["particles"]["spacing_m"],
+            "kh": k * h, "window_s": [start_s, t_end], "x_m": xs,
+            "first_height_rel": [2.0 * abs(z) / H for z in z1], "second_height_rel": [2.0 * abs(z) / H for z in z2],
+            "bound_over_stokes": abs(fit["bound_coefficient_1_m"]) / (stokes_m / (H / 2.0) ** 2),
+            "free_height_rel": 2.0 * abs(fit["free_m"]) / H,
+            "free_height_se_rel": 2.0 * fit["free_standard_error_m"] / H,
+            "free_first_order_theory_rel": 2.0 * free_first_order / H,
+            "stokes_bound_rel": 2.0 * stokes_m / H,
+            "residual_rel": 2.0 * fit["residual_rms_m"] / H}
 
 
 def damped_wavenumber_fit(x_m: np.ndarray, z: np.ndarray, k_1_m: float, columns, spread: float = 0.15,

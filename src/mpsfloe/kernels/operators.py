@@ -426,7 +426,8 @@ def divergence_vector(pos_m, vel_m_s, ptr, idx, re_m, n0, role, corrected=False)
     for i in prange(n):
         if (role[i] & GRADIENT) == 0:
             continue
-        gxx = 0.0   # sum_j (u_j - u_i)_x dx w / r^2, and so on
+        s = 0.0     # sum_j (u_j - u_i) . r_ij w / r^2, the plain model's sum
+        gxx = 0.0   # with corrected: sum_j (u_j - u_i)_x dx w / r^2, and so on
         gxy = 0.0
         gyx = 0.0
         gyy = 0.0
@@ -443,13 +444,14 @@ def divergence_vector(pos_m, vel_m_s, ptr, idx, re_m, n0, role, corrected=False)
             w = weight(np.sqrt(r2), re_m)
             if w == 0.0:
                 continue
-            du = (vel_m_s[j, 0] - vel_m_s[i, 0]) * w / r2
-            dv = (vel_m_s[j, 1] - vel_m_s[i, 1]) * w / r2
-            gxx += du * dx
-            gxy += du * dy
-            gyx += dv * dx
-            gyy += dv * dy
+            s += ((vel_m_s[j, 0] - vel_m_s[i, 0]) * dx + (vel_m_s[j, 1] - vel_m_s[i, 1]) * dy) * w / r2
             if corrected:
+                du = (vel_m_s[j, 0] - vel_m_s[i, 0]) * w / r2
+                dv = (vel_m_s[j, 1] - vel_m_s[i, 1]) * w / r2
+                gxx += du * dx
+                gxy += du * dy
+                gyx += dv * dx
+                gyy += dv * dy
                 mxx += w * dx * dx / r2
                 mxy += w * dx * dy / r2
                 myy += w * dy * dy / r2
@@ -457,7 +459,7 @@ def divergence_vector(pos_m, vel_m_s, ptr, idx, re_m, n0, role, corrected=False)
         if corrected and _well_posed(det, n0):
             out[i] = (gxx * myy - gxy * mxy - gyx * mxy + gyy * mxx) / det
         else:
-            out[i] = a * (gxx + gyy)
+            out[i] = a * s
     return out
 
 
