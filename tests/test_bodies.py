@@ -31,12 +31,13 @@ def test_projection_conserves_momentum():
         assert abs(L_after - L_before) < 1e-12 * max(1.0, abs(L_before))
 
 
-def _free_flight_case(update="rotate"):
+def _free_flight_case(update="rotate", integrator="euler"):
     return load_case("floe_at_rest", [
         "fluid_regions.0.y_max_m=0.02", "fluid_regions.0.x_max_m=0.02",  # a speck of water far away
         "bodies.0.center_m=[0.3, 0.4]", "bodies.0.velocity_m_s=[0.3, 0.5]",
         "bodies.0.omega_rad_s=4.0", "bodies.0.angle_deg=10.0",
-        f'body_model.rigid_update="{update}"', "time.end_time_s=0.25", "time.max_dt_s=5e-4"])[0]
+        f'body_model.rigid_update="{update}"', "time.end_time_s=0.25", "time.max_dt_s=5e-4",
+        f'time.integrator="{integrator}"'])[0]
 
 
 def test_free_flight_follows_ballistics_and_stays_rigid():
@@ -64,6 +65,25 @@ def test_free_flight_follows_ballistics_and_stays_rigid():
     assert (np.sort(ids) == s.id[s.kind == BODY][order]).all()
     d1 = np.linalg.norm(p[:, None] - p[None], axis=-1)
     assert np.abs(d1 - d0[np.argsort(ids)][:, np.argsort(ids)]).max() < 1e-9 * d0.max()
+
+
+def test_free_flight_under_the_verlet_integrator_is_exact():
+    """time.integrator = "verlet": the body drifts half a step with its start velocity and
+    half with its new one (RigidBodies.moving_velocities), so free flight under gravity is
+    x0 + v0 t + g t^2 / 2 to round-off (the euler form is off by g t dt / 2, above), the
+    spin exact, the body rigid."""
+    sim = Simulation(_free_flight_case(integrator="verlet"))
+    s0 = sim.particles
+    p0 = s0.pos_m[s0.kind == BODY][np.argsort(s0.id[s0.kind == BODY])]
+    sim.run()
+    t, g = sim.time_s, -sim.case.fluid.gravity_m_s2
+    B = sim.bodies
+    assert np.abs(B.centroid_m[0] - [0.3 + 0.3 * t, 0.4 + 0.5 * t + 0.5 * g * t * t]).max() < 1e-9
+    assert abs(B.angle_rad[0] - (np.radians(10.0) + 4.0 * t)) < 1e-9
+    s = sim.particles
+    p = s.pos_m[s.kind == BODY][np.argsort(s.id[s.kind == BODY])]
+    d0, d1 = (np.linalg.norm(q[:, None] - q[None], axis=-1) for q in (p0, p))
+    assert np.abs(d1 - d0).max() < 1e-9 * d0.max()
 
 
 def test_seed_update_inflates_a_spinning_body():
@@ -98,9 +118,9 @@ def _float_run(overrides, end_time_s=1.0, window=(0.4, 1.0)):
     return draft, np.abs(angles).max(), d, sim, still
 
 
-@pytest.mark.parametrize("spacing", [0.01, 0.005])
-def test_floe_floats_at_its_draft(spacing):
-    draft, tilt, d, _, _ = _float_run([f"particles.spacing_m={spacing}"])
+@pytest.mark.parametrize("spacing, integrator", [(0.01, "euler"), (0.005, "euler"), (0.01, "verlet")])
+def test_floe_floats_at_its_draft(spacing, integrator):
+    draft, tilt, d, _, _ = _float_run([f"particles.spacing_m={spacing}", f'time.integrator="{integrator}"'])
     assert abs(draft - FLOE_DRAFT_M) < 0.3 * d, draft
     assert tilt < 3.0
 

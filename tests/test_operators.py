@@ -503,11 +503,11 @@ def test_the_step_updates_are_the_masked_numpy_updates_bit_for_bit():
     role = np.where(rng.random(n) < 0.7, MOVES, 0).astype(np.uint8)
     moving = role != 0
     v, p = vel.copy(), pos.copy()
-    predict(v, p, acc, role, MOVES, dt)
+    predict(v, p, acc, role, MOVES, dt, False)
     v_np, p_np = vel + acc * dt, pos.copy()
     p_np[moving] += v_np[moving] * dt
     assert np.array_equal(v, v_np) and np.array_equal(p, p_np)
-    correct(v, p, grad, rho, role, MOVES, dt)
+    correct(v, p, grad, rho, role, MOVES, dt, False)
     a = -grad[moving] / rho[moving, None]
     v_np[moving] += a * dt
     p_np[moving] += a * dt * dt
@@ -515,3 +515,37 @@ def test_the_step_updates_are_the_masked_numpy_updates_bit_for_bit():
     assert np.array_equal(p[~moving], pos[~moving])
     v[np.flatnonzero(~moving)[0]] = (50.0, 0.0)   # a wall's speed does not count
     assert max_speed_m_s(v, role, MOVES) == np.sqrt((v[moving] ** 2).sum(axis=1).max())
+
+
+def test_the_verlet_updates_are_drift_kick_drift_and_exact_in_free_fall():
+    """time.integrator = "verlet" (kernels/motion.py, half_drift): r* = r + dt/2 u, u* = u +
+    dt a, then u = u* - dt grad p / rho and r = r* + dt/2 u. Under a constant acceleration it
+    is exact, r = r0 + u0 t + a t^2 / 2 at every step, where the seed's euler form is off by
+    a t dt / 2; and a harmonic restoring force evaluated at r* (a pressure solved there) keeps
+    the oscillator's energy bounded (the euler form loses it at the rate omega^2 dt per unit
+    time: docs/validation.md, "The time integrator")."""
+    from mpsfloe.kernels.motion import correct, predict
+    from mpsfloe.state import MOVES
+    role = np.array([MOVES], np.uint8)
+    rho = np.ones(1)
+    dt, steps = 1.0e-3, 1000
+    g = np.array([[0.3, -9.81]])
+    exact = np.array([[0.1, 0.2]]) + np.array([[0.5, 1.0]]) * dt * steps + 0.5 * g * (dt * steps) ** 2
+    for half_drift, err in ((True, 1e-10), (False, 0.5 * 9.81 * dt * steps * dt * 0.99)):
+        v, p = np.array([[0.5, 1.0]]), np.array([[0.1, 0.2]])
+        for _ in range(steps):
+            predict(v, p, g, role, MOVES, dt, half_drift)
+            correct(v, p, np.zeros((1, 2)), rho, role, MOVES, dt, half_drift)
+        off = np.abs(p - exact).max()
+        assert (off < err) if half_drift else (off > err)
+    omega = 8.5   # the deep box's mode (rad/s); dt = 2 ms, 4 s
+    dt = 2.0e-3
+    energy = {}
+    for half_drift in (True, False):
+        v, p = np.array([[0.0, 0.0]]), np.array([[0.02, 0.0]])
+        for _ in range(2000):
+            predict(v, p, np.zeros((1, 2)), role, MOVES, dt, half_drift)
+            correct(v, p, omega ** 2 * p, rho, role, MOVES, dt, half_drift)
+        energy[half_drift] = (v[0, 0] ** 2 + omega ** 2 * p[0, 0] ** 2) / (omega * 0.02) ** 2
+    assert abs(energy[True] - 1.0) < 0.01
+    assert abs(energy[False] - np.exp(-omega ** 2 * dt * 4.0)) < 0.05

@@ -113,10 +113,11 @@ class RigidBodies(Component):
     series = ("bodies", BODY_COLUMNS, "bodies")
 
     def __init__(self, shapes: list[BodyShape], seed_update: bool, gravity_m_s2: np.ndarray,
-                 spacing_m: float):
+                 spacing_m: float, half_drift: bool = False):
         self.count = len(shapes)
         self.names = [s.name for s in shapes]
         self.seed_update = seed_update
+        self.half_drift = half_drift   # time.integrator = "verlet" (moving_velocities)
         self.gravity_m_s2 = np.asarray(gravity_m_s2, float)
         self.centroid_m = np.array([s.centroid_m for s in shapes]).reshape(-1, 2)
         self.angle_rad = np.array([s.angle_rad for s in shapes], float)
@@ -154,14 +155,16 @@ class RigidBodies(Component):
         """
         sel, k = self._sel, self._k
         T, omega = project_velocities(self._arms, s.vel_m_s[sel], k, self.count)
-        new_angle = self._a0 + omega * dt_s
+        T_move, omega_move = self.moving_velocities(T, omega, final)
+        new_angle = self._a0 + omega_move * dt_s
         if self.seed_update:
             q = self._arms
             u = T[k] + omega[k, None] * np.column_stack([-q[:, 1], q[:, 0]])  # eq. 9
-            new_pos = self._pos0 + u * dt_s                                   # eq. 10
+            u_move = u if not self.half_drift else T_move[k] + omega_move[k, None] * np.column_stack([-q[:, 1], q[:, 0]])
+            new_pos = self._pos0 + u_move * dt_s                              # eq. 10
             new_centroid = body_means(new_pos, k, self.count)
         else:
-            new_centroid = self._c0 + T * dt_s
+            new_centroid = self._c0 + T_move * dt_s
             q = np.einsum("nij,nj->ni", rotation(new_angle)[k], s.offset_m[sel])
             new_pos = new_centroid[k] + q
             u = T[k] + omega[k, None] * np.column_stack([-q[:, 1], q[:, 0]])  # eq. 9
@@ -177,6 +180,18 @@ class RigidBodies(Component):
             self._impulse += self.mass_kg_per_m[:, None] * ((T - self._v0) - self.gravity_m_s2 * dt_s)
             self._angular_impulse += self.inertia_kg_m * (omega - self._w0)
             self._impulse_time += dt_s
+
+    def moving_velocities(self, T, omega, final: bool):
+        """The rigid velocities that carry a body from its place at the step's start to
+        where the projection puts it after dt: the projected (T, omega) under the euler
+        integrator (eq. 10); under verlet (half_drift) half the start velocities before
+        the pressure (the half drift) and the mean of the start and new ones at the end,
+        so the body moves as the fluid does (kernels/motion.py)."""
+        if not self.half_drift:
+            return T, omega
+        if not final:
+            return 0.5 * self._v0, 0.5 * self._w0
+        return 0.5 * (self._v0 + T), 0.5 * (self._w0 + omega)
 
     def resolve_contacts(self, s, role, ptr, idx, contact_m: float, restitution: float,
                          iterations: int = 3, rounds: int = 3) -> int:

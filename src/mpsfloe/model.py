@@ -31,6 +31,7 @@ class Model:
     body_contact: bool = True         # body-level contact after the final projection
     contact_distance_m: float = 0.0
     contact_restitution: float = 0.2
+    half_drift: bool = False          # time.integrator = "verlet": the PPE at the half-step positions
 
     @classmethod
     def from_case(cls, case: Case) -> "Model":
@@ -50,7 +51,15 @@ class Model:
             body_contact=case.body_model.contact == "rigid",
             contact_distance_m=case.body_model.contact_distance_d * d,
             contact_restitution=case.body_model.contact_restitution,
+            half_drift=case.time.integrator == "verlet",
         )
+
+    @property
+    def position_weight(self) -> float:
+        """The share of dt^2 grad p / rho by which the correction moves a particle: 1 for
+        the euler integrator (eq. 2), 1/2 for verlet's half drift with the new velocity.
+        The PPE's density terms are divided by it (scheme.DensitySource, step.advance)."""
+        return 0.5 if self.half_drift else 1.0
 
     @property
     def list_radius_m(self) -> float:

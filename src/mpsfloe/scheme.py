@@ -247,19 +247,22 @@ class SpacePotentialSurface:
 
 # -- source -----------------------------------------------------------------------
 class DensitySource:
-    """b_i = gamma (n*_i - n0) / (n0 dt^2) (Koshizuka & Oka 1996; the reference code's
-    relaxed form, gamma = mps.pressure_relaxation)."""
+    """b_i = gamma (n*_i - n0) / (n0 w dt^2) (Koshizuka & Oka 1996; the reference code's
+    relaxed form, gamma = mps.pressure_relaxation); w = Model.position_weight, the share of
+    dt^2 grad p / rho the correction moves a particle by (1, or 1/2 under the verlet
+    integrator), so that the step removes the share gamma of the density error either way."""
 
-    def __init__(self, n0: float, relaxation: float):
+    def __init__(self, n0: float, relaxation: float, position_weight: float = 1.0):
         self.n0 = n0
         self.relaxation = relaxation
+        self.position_weight = position_weight
 
     @classmethod
     def from_case(cls, case, model: Model):
-        return cls(model.n0_nd, case.mps.pressure_relaxation)
+        return cls(model.n0_nd, case.mps.pressure_relaxation, model.position_weight)
 
     def rhs(self, s, role, nlist, dt_s: float) -> np.ndarray:
-        return self.relaxation * (s.number_density - self.n0) / (self.n0 * dt_s ** 2)
+        return self.relaxation * (s.number_density - self.n0) / (self.n0 * self.position_weight * dt_s ** 2)
 
 
 class MixedSource(DensitySource):
@@ -268,14 +271,16 @@ class MixedSource(DensitySource):
     mps.divergence_model = "corrected", the corrective matrix's (exact for a linear
     velocity field on any arrangement; kernels/operators.divergence_vector)."""
 
-    def __init__(self, n0: float, relaxation: float, re_m: float, corrected_divergence: bool = False):
-        super().__init__(n0, relaxation)
+    def __init__(self, n0: float, relaxation: float, re_m: float, corrected_divergence: bool = False,
+                 position_weight: float = 1.0):
+        super().__init__(n0, relaxation, position_weight)
         self.re_m = re_m
         self.corrected_divergence = corrected_divergence
 
     @classmethod
     def from_case(cls, case, model: Model):
-        return cls(model.n0_nd, case.mps.pressure_relaxation, model.re_nd_m, case.mps.divergence_model == "corrected")
+        return cls(model.n0_nd, case.mps.pressure_relaxation, model.re_nd_m, case.mps.divergence_model == "corrected",
+                   model.position_weight)
 
     def rhs(self, s, role, nlist, dt_s: float) -> np.ndarray:
         div = divergence_vector(s.pos_m, s.vel_m_s, nlist.near.ptr, nlist.near.idx, self.re_m, self.n0, role,

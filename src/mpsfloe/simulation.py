@@ -87,7 +87,7 @@ class Simulation:
         shapes = place_bodies(self.geometry, case)
         self.particles: Particles = self.geometry.particles
         self.bodies = RigidBodies(shapes, case.body_model.rigid_update == "seed",
-                                  self.model.gravity_m_s2, case.particles.spacing_m)
+                                  self.model.gravity_m_s2, case.particles.spacing_m, self.model.half_drift)
         self.gauges = Gauges([*case.gauges, *target_gauge(case)], case.particles.spacing_m,
                              self.model.re_nd_m, self.model.n0_nd)
         self.sinks = Sinks(case) if case.sinks else None

@@ -1,12 +1,14 @@
 """ONE time step of the MPS method with floating bodies (seed section 2).
 
     1. explicit predictor: u* = u + dt (nu lap u + g),  r* = r + dt u*      (eq. 1)
+       (time.integrator = "verlet": r* = r + dt/2 u, the half drift, first)
     2. regulariser (the reference code's collision of close pairs),
        then bodies projected onto rigid motion                             (eqs. 6-10)
     3. number density n* at r* (eq. 5) and the free surface (flagged, or its
        space potential particles)
     4. pressure Poisson equation: the source and Laplacian stages, solved   (eq. 3)
     5. correction: u = u* - dt grad p / rho,  r = r* - dt^2 grad p / rho    (eq. 2)
+       (verlet: r = r* + dt/2 u, the second half drift with the new velocity)
     6. rigid-body projection of every floating body                        (eqs. 6-10),
        then body-level contact between bodies and with walls (body_model.contact)
 
@@ -69,7 +71,7 @@ def advance(s: Particles, scheme: Scheme, model: Model, nlist: NeighborList,
     # 1. explicit predictor: viscosity and gravity at r^n
     nlist.ensure(s.pos_m)
     timer.lap("search")
-    predict(s.vel_m_s, s.pos_m, scheme.predictor.acceleration(s, role, nlist), role, MOVES, dt_s)
+    predict(s.vel_m_s, s.pos_m, scheme.predictor.acceleration(s, role, nlist), role, MOVES, dt_s, model.half_drift)
     timer.lap("kernels")
 
     # 2. regulariser at r*, then the bodies back onto rigid motion
@@ -92,7 +94,7 @@ def advance(s: Particles, scheme: Scheme, model: Model, nlist: NeighborList,
     if virtual is not None:
         source[virtual.deficient] = scheme.surface.deficient_source(s, role, nlist, dt_s, source)[virtual.deficient]
     ppe = assemble_ppe(s, role, surface, source, nlist.ptr, nlist.idx, lap.re_m, lap.code, lap.scale,
-                       lap.compressibility_1_Pa / dt_s ** 2, model.fluid_density_kg_m3,
+                       lap.compressibility_1_Pa / (model.position_weight * dt_s ** 2), model.fluid_density_kg_m3,
                        model.gravity_m_s2, np.zeros((3, 2)) if wall_acc_m_s2 is None else wall_acc_m_s2,
                        lap.hydrostatic, model.spacing_m, None if virtual is None else virtual.laplacian_a,
                        solver.smoother_radius_m)
@@ -107,7 +109,7 @@ def advance(s: Particles, scheme: Scheme, model: Model, nlist: NeighborList,
 
     # 5. pressure-gradient correction of velocity and position
     correct(s.vel_m_s, s.pos_m, scheme.gradient.gradient(s, role, nlist, virtual), s.density_kg_m3,
-            role, MOVES, dt_s)
+            role, MOVES, dt_s, model.half_drift)
     timer.lap("kernels")
 
     # 6. floating bodies back onto rigid motion (eqs. 6-10), then contact

@@ -189,10 +189,20 @@ class SolverCfg(Strict):
 
 
 class TimeCfg(Strict):
+    """integrator: how a step moves the particles around the pressure solve. "euler", the
+    seed's (eqs. 1-2): r* = r + dt u*, the PPE at r*, then r = r* - dt^2 grad p / rho, so
+    the pressure acts at the step's end positions; under a restoring pressure (a wave's)
+    this loses energy at the rate omega^2 dt (a standing wave's amplitude decays at
+    omega^2 dt / 2 per second). "verlet" (Stoermer-Verlet, drift-kick-drift): r* = r +
+    (dt/2) u, the PPE at r*, then r = r* + (dt/2) u^(n+1): symplectic, second order in dt
+    for the motion, no such loss; the density terms of the PPE (the source's relaxation,
+    the compressibility) are doubled so that the half drift's displacement removes the
+    same share of the density error (kernels/motion.py; docs/physics.md)."""
     end_time_s: Positive
     courant: Annotated[float, Field(strict=True, gt=0, le=1)] = 0.2
     max_dt_s: Positive = 1.0e-3
     fixed_dt_s: Positive | None = None
+    integrator: Literal["euler", "verlet"] = "euler"
 
 
 class OutputCfg(Strict):
