@@ -212,6 +212,23 @@ def test_the_wave_cases_take_the_corrected_pair_form():
     assert slosh.particles.arrangement == flume.particles.arrangement
 
 
+def test_only_the_wave_flume_takes_the_verlet_integrator():
+    """time.integrator: the seed's "euler" by default and in every built-in case but the
+    wave_flume (the floe cases need the quieter still water); "verlet" halves the
+    correction's displacement, so the density source is doubled (Model.position_weight)."""
+    from mpsfloe.model import Model
+    from mpsfloe.scheme import MixedSource
+    for name in builtin_cases():
+        assert load_case(name)[0].time.integrator == ("verlet" if name == "wave_flume" else "euler"), name
+    for integrator, weight in (("euler", 1.0), ("verlet", 0.5)):
+        case = load_case("wave_flume", [f'time.integrator="{integrator}"'])[0]
+        model = Model.from_case(case)
+        assert model.half_drift == (integrator == "verlet") and model.position_weight == weight
+        assert MixedSource.from_case(case, model).position_weight == weight
+    with pytest.raises(CaseError, match="time.integrator"):
+        load_case("wave_flume", ['time.integrator="rk4"'])
+
+
 def test_second_order_theory_is_named_and_checked():
     """wavemaker.second_order_theory: "full" by default, "long_wave" by name, anything
     else named in the message."""

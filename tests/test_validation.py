@@ -351,6 +351,28 @@ def test_sloshing_mode_has_linear_theorys_period_and_never_grows(tmp_path):
         assert r["sigma_1_s"] > 0.0, r
 
 
+def test_verlet_integrator_keeps_a_deep_standing_wave(tmp_path):
+    """The deep box (validation.DEEP_BOX: kh = 2.99, a = 2 cm, d = 1 cm, 4 s) with the
+    wave_flume's stages at its 2 ms step, under each time integrator. The seed's euler
+    step solves the pressure at the step's end positions, which costs the mode
+    omega^2 dt / 2 = 0.073 /s of decay (docs/physics.md, "The time integrator"); measured
+    0.110 /s under euler and 0.021 /s under verlet (2026-12-22). Bounds: verlet below
+    0.04 /s and at least half the integrator's loss below euler; both within 1 % of linear
+    theory's omega; under verlet the last period's amplitude below the first's (the mode
+    is not fed)."""
+    from mpsfloe.validation import WAVE_CASES_GRADIENT, run_deep_sloshing
+    stages = [*WAVE_CASES_GRADIENT, 'mps.divergence_model="corrected"', "time.max_dt_s=0.002"]
+    runs = {name: run_deep_sloshing(tmp_path / name, 4.0, [*stages, f'time.integrator="{name}"'])
+            for name in ("euler", "verlet")}
+    euler, verlet = runs["euler"], runs["verlet"]
+    loss_1_s = verlet["omega_linear_rad_s"] ** 2 * 0.002 / 2.0
+    assert verlet["sigma_1_s"] < 0.04, verlet
+    assert euler["sigma_1_s"] - verlet["sigma_1_s"] > 0.5 * loss_1_s, runs
+    for r in runs.values():
+        assert abs(r["omega_rel_error"]) < 0.01, r
+    assert verlet["period_amplitudes_m"][-1] < verlet["period_amplitudes_m"][0], verlet
+
+
 def test_split_gradient_takes_most_of_the_antisymmetric_period_error_off(tmp_path):
     """The same box with the previous refined preset's gradient (PREVIOUS_REFINED)
     replaced by gradient = "split"

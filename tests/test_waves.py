@@ -988,11 +988,11 @@ def test_flume_second_harmonic_of_a_synthetic_record(tmp_path):
                 w.writerow([f"{tt:.3f}", f"G{i}", x, e])
     r = flume_second_harmonic(tmp_path, periods=4, start_s=5.0)
     reach = waves.group_velocity_m_s(T / 2, h) * (5.0 - 1.0 * T)      # 1.59 m from the face at 0.3 m
-    assert r["x_m"] == [x for x in SECOND_HARMONIC_GAUGES_M if x - 0.3 <= reach] and len(r["x_m"]) == 7
+    assert r["x_m"] == [x for x in SECOND_HARMONIC_GAUGES_M if x - 0.3 <= reach] and len(r["x_m"]) == 15
     assert r["bound_over_stokes"] == pytest.approx(0.8, abs=1e-3)
     assert r["free_height_rel"] == pytest.approx(0.05, abs=1e-3)
     assert r["residual_rel"] < 1e-3 and r["order"] == 2
-    assert r["first_height_rel"][0] == pytest.approx(0.8 * math.exp(-0.2), rel=1e-3)
+    assert r["first_height_rel"][0] == pytest.approx(0.8 * math.exp(-0.4 * SECOND_HARMONIC_GAUGES_M[0]), rel=1e-3)
     with pytest.raises(ValueError, match="past the record's end"):
         flume_second_harmonic(tmp_path, periods=5, start_s=5.0)
 
@@ -1019,8 +1019,10 @@ def test_second_harmonic_against_first_order_of_synthetic_records(tmp_path):
     for run, share in (("one", 1.0), ("two", 0.1 * np.exp(0.3j))):
         d = tmp_path / run
         d.mkdir()
-        (d / "case.json").write_text(json.dumps({"wavemaker": {"depth_m": h, "height_m": H, "period_s": T,
-                                                               "order": 1 if run == "one" else 2, "x_m": 0.3}}))
+        (d / "case.json").write_text(json.dumps({
+            "wavemaker": {"depth_m": h, "height_m": H, "period_s": T, "order": 1 if run == "one" else 2, "x_m": 0.3,
+                          "ramp_periods": 2.0, "second_order_theory": "full"},
+            "particles": {"spacing_m": 0.01}, "mps": {"scheme": "refined"}}))
         z2 = 2.5 * inc ** 2 + share * f1
         with open(d / "gauges.csv", "w", newline="") as fh:
             w = csv.writer(fh)
@@ -1038,6 +1040,15 @@ def test_second_harmonic_against_first_order_of_synthetic_records(tmp_path):
     assert r["second_order_free_over_needed"] == pytest.approx(abs(own), rel=1e-3)
     assert r["second_order_phase_error_deg"] == pytest.approx(math.degrees(np.angle(-own)), abs=0.1)
     assert r["first"]["residual_rel"] < 1e-4 and r["second"]["residual_rel"] < 1e-4
+    # validate's reading of each paddle (second_order_readings): the same numbers, the share
+    # only for the second-order paddle
+    from mpsfloe.validation import second_order_readings
+    out = second_order_readings({"order 1": tmp_path / "one", "order 2, full theory": tmp_path / "two"}, 8.0, 6)
+    one, two = (out[n]["against_first_order"] for n in ("order 1", "order 2, full theory"))
+    assert "free_share" not in one and one["free_height_rel"] == pytest.approx(r["first"]["free_height_rel"])
+    assert two["free_share"] == pytest.approx(r["free_share"]) and two["gauges"] == 28
+    assert two["own_free_over_needed"] == pytest.approx(abs(own), rel=1e-3)
+    assert len(out["order 1"]["x_m"]) == 28      # the free harmonic has reached every gauge by 8 s
 
 
 def test_second_harmonic_split_standard_error_is_the_scatter():

@@ -131,21 +131,22 @@ def sloshing_rows(runs: dict) -> list[tuple[str, str, str]]:
 
 def second_order_rows(waves: dict) -> list[tuple[str, str, str]]:
     """README rows of the second-order paddle: per wave and order-2 theory, the free
-    second harmonic left against the first-order paddle's, and the bound part against
-    Stokes's."""
+    second harmonic left as a share of the first-order paddle's (read along all the
+    gauges against it), and the bound part against Stokes's."""
     rows = []
     for label, runs in waves.items():
         one = runs.get("order 1")
         for name, two in runs.items():
             if one is None or two["order"] != 2:
                 continue
+            a, a1 = two["against_first_order"], one["against_first_order"]
             rows.append((f"second-order paddle ({name}), free second harmonic, {label}, "
                          f"d = {100 * two['spacing_m']:g} cm",
                          "at most 10 % of the first-order paddle's; bound part = Stokes's B2",
-                         f"{two['free_height_rel']:.3f} +- {two['free_height_se_rel']:.3f} H "
-                         f"against {one['free_height_rel']:.3f} H with order 1 "
-                         f"({100 * two['free_height_rel'] / one['free_height_rel']:.0f} %; theory's first-order value "
-                         f"{one['free_first_order_theory_rel']:.3f} H; gauge noise {two['residual_rel']:.3f} H); "
+                         f"{a['free_height_rel']:.3f} +- {a['free_height_se_rel']:.3f} H against "
+                         f"{a1['free_height_rel']:.3f} H with order 1 (**{100 * a['free_share']:.0f} %**; theory's "
+                         f"first-order value {one['free_first_order_theory_rel']:.3f} H; its own free wave "
+                         f"{a['own_free_over_needed']:.2f} of the needed, {a['own_free_phase_error_deg']:+.0f} degrees); "
                          f"bound {two['bound_over_stokes']:.2f} of Stokes's"))
     return rows
 
@@ -350,26 +351,56 @@ def flume_table(res: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def flume_depths_table(res: dict) -> str:
+    """Regular waves at the flume's other depths (validation.FLUME_DEPTH_WAVES, run_flume)."""
+    runs = res.get("flume_depths")
+    if not runs:
+        return "(not measured yet: run `mpsfloe validate --only flume_depths`)\n"
+    first = next(iter(runs.values()))
+    lines = [f"The wave_flume's stages, d = {100 * first['spacing_m']:g} cm, H a third of Miche's limit, over five "
+             "periods once the train is established at D: at each gauge the wave's height, crest to trough of the "
+             "record rebuilt from its first three harmonics, as a share of H, and in brackets its first harmonic's, "
+             "then the incident first harmonic and the reflection coefficient from A and B (B a quarter "
+             "wavelength behind A):", "",
+             "| wave | kh | window | A | B | C | D | incident | reflection | gauges within 5 % of H |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for label, r in runs.items():
+        within = [n for n, v in r["gauges"].items() if abs(v["height"] - 1.0) <= 0.05]
+        lines.append(f"| {label} | {r['kh']:.2f} | {r['window_s'][0]:.2f}-{r['window_s'][1]:.2f} s | "
+                     + " | ".join(f"{v['height']:.3f} ({v['first']:.3f}) at {v['x_m']:.2f} m"
+                                  for v in r["gauges"].values())
+                     + f" | {r['incident']:.3f} | {r['reflection']:.2f} | {', '.join(within) or 'none'} |")
+    return "\n".join(lines) + "\n"
+
+
 def second_order_table(res: dict) -> str:
     """The free and bound second harmonics with each paddle of validation's
-    SECOND_ORDER_PADDLES (run_flume_second_harmonic, flume_second_harmonic)."""
+    SECOND_ORDER_PADDLES (run_flume_second_harmonic, second_order_readings)."""
     waves = res.get("second_order")
     if not waves:
         return "(not measured yet: run `mpsfloe validate --only second_order`)\n"
     spacing_cm = 100 * next(iter(next(iter(waves.values())).values()))["spacing_m"]
-    lines = [f"Regular waves in the wave_flume (h = 0.2 m, d = {spacing_cm:g} cm, H a third of Miche's limit): "
-             "the second harmonic at the gauges the free harmonic has reached, split into its bound part (against the "
-             "second-order Stokes wave's) and its free part (+- its standard error; against the free harmonic a "
-             "first-order paddle makes in theory, the full second-order theory's, waves.py eq. W4); the fit's rms "
-             "residual is the gauges' noise at 2 omega:", "",
-             "| wave | paddle | window | gauges | bound / Stokes | free harmonic | first-order theory's free "
-             "harmonic | residual |", "|---|---|---|---|---|---|---|---|"]
+    lines = [f"Regular waves in the wave_flume (h = 0.2 m, d = {spacing_cm:g} cm, H a third of Miche's limit), "
+             "gauges every 0.1 m from 0.4 to 3.1 m: the second harmonic's bound part against the second-order "
+             "Stokes wave's, and its free part at the paddle's face (+- its standard error), read along all the "
+             "gauges against the first-order paddle's run (the first harmonic fitted as damped incident and "
+             "reflected trains, the free train's wavenumber and damping fitted on the first-order run; "
+             "validation.second_harmonic_against_first_order), with a second-order paddle as a share of the "
+             "first-order one's and what its own second-order motion made of the free wave it was to cancel; "
+             "beside it the free harmonic a first-order paddle makes in theory (the full second-order theory's, "
+             "waves.py eq. W4) and the fit's rms residual, the gauges' noise at 2 omega:", "",
+             "| wave | paddle | window | bound / Stokes | free harmonic | share of order 1's | own free wave / "
+             "needed, phase | first-order theory's free harmonic | residual |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for label, runs in waves.items():
         for name, r in runs.items():
-            lines.append(f"| {label} | {name} | {r['window_s'][0]:g}-{r['window_s'][1]:g} s | "
-                         f"{len(r['x_m'])} ({r['x_m'][0]:g}-{r['x_m'][-1]:g} m) | {r['bound_over_stokes']:.2f} | "
-                         f"**{r['free_height_rel']:.3f} +- {r['free_height_se_rel']:.3f} H** | {r['free_first_order_theory_rel']:.3f} H | "
-                         f"{r['residual_rel']:.3f} H |")
+            a = r["against_first_order"]
+            share = f"**{100 * a['free_share']:.0f} %**" if "free_share" in a else "100 %"
+            own = (f"{a['own_free_over_needed']:.2f}, {a['own_free_phase_error_deg']:+.0f} degrees"
+                   if "own_free_over_needed" in a else "")
+            lines.append(f"| {label} | {name} | {a['window_s'][0]:g}-{a['window_s'][1]:g} s | "
+                         f"{r['bound_over_stokes']:.2f} | {a['free_height_rel']:.3f} +- {a['free_height_se_rel']:.3f} H | "
+                         f"{share} | {own} | {r['free_first_order_theory_rel']:.3f} H | {a['residual_rel']:.3f} H |")
     return "\n".join(lines) + "\n"
 
 
@@ -413,6 +444,7 @@ TARGETS = {"validation": (ROOT / "README.md", readme_validation),
            "paddle_theory": (ROOT / "docs" / "validation.md", paddle_theory_table),
            "paddle_absorption": (ROOT / "docs" / "validation.md", paddle_absorption_table),
            "flume": (ROOT / "docs" / "validation.md", flume_table),
+           "flume_depths": (ROOT / "docs" / "validation.md", flume_depths_table),
            "second_order": (ROOT / "docs" / "validation.md", second_order_table),
            "regular_absorption": (ROOT / "docs" / "validation.md", regular_absorption_table),
            "focused_group": (ROOT / "docs" / "validation.md", focused_group_table),

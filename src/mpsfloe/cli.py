@@ -52,8 +52,8 @@ def _parser() -> argparse.ArgumentParser:
     val = sub.add_parser("validate", help="run the validation cases and write plots and results.json")
     val.add_argument("--out", type=Path, default=Path("docs/img"), help="folder for the plots (default docs/img)")
     val.add_argument("--only", action="append", choices=["hydrostatic", "still_water", "plate", "impact", "dam_break",
-                                                       "channel", "waves", "flume", "focused_group", "sloshing",
-                                                       "regular_absorption", "second_order"],
+                                                       "channel", "waves", "flume", "flume_depths", "focused_group",
+                                                       "sloshing", "regular_absorption", "second_order"],
                      help="run only these validations (repeatable); results.json keeps the others")
     for name, what in (("ensemble", "N runs of a case that differ in their seed, on Dask"),
                        ("sweep", "an ensemble at every point of a grid of case keys, on Dask")):

@@ -1018,7 +1018,7 @@ def run_flume_energy_flux(run_dir: Path, sections_m, start_s: float, end_s: floa
             "flux_W_m": (total / span[0]).tolist(), "paddle_work_W_m": work, "asked_flux_W_m": asked}
 
 
-SECOND_HARMONIC_GAUGES_M = tuple(round(0.5 + 0.2 * i, 2) for i in range(11))   # 0.5-2.5 m
+SECOND_HARMONIC_GAUGES_M = tuple(round(0.4 + 0.1 * i, 2) for i in range(28))   # 0.4-3.1 m
 
 
 def second_harmonic_split(x_m: np.ndarray, z1: np.ndarray, z2: np.ndarray, k_free_1_m: float) -> dict:
@@ -1045,11 +1045,12 @@ def second_harmonic_split(x_m: np.ndarray, z1: np.ndarray, z2: np.ndarray, k_fre
             "free_standard_error_m": float(np.sqrt(covariance[1, 1].real / 2.0))}
 
 
-def run_flume_second_harmonic(run_dir: Path, order: int, start_s: float, periods: int, end_time_s: float = 11.0,
+def run_flume_second_harmonic(run_dir: Path, order: int, start_s: float, periods: int, end_time_s: float = 16.0,
                               overrides=()) -> dict:
     """The wave_flume's regular wave (by default H = 4.5 cm, T = 1 s; overrides set
-    others) with the paddle of wavemaker.order `order`, gauges every 0.2 m from 0.5 to
-    2.5 m, to end_time_s; flume_second_harmonic over `periods` periods from start_s."""
+    others) with the paddle of wavemaker.order `order`, gauges every 0.1 m from 0.4 to
+    3.1 m (SECOND_HARMONIC_GAUGES_M), to end_time_s; flume_second_harmonic over `periods`
+    periods from start_s."""
     run_case("wave_flume", run_dir, [
         f"time.end_time_s={end_time_s}", "output.vtu=false", f"wavemaker.order={order}",
         "gauges=[" + ", ".join(f"{{name = 'G{i}', x_m = {x:.2f}}}" for i, x in enumerate(SECOND_HARMONIC_GAUGES_M))
@@ -1179,9 +1180,35 @@ def second_harmonic_against_first_order(first_dir: Path, second_dir: Path, start
             * float(waves.biesel_piston_ratio(k2, h)) / H, "gauges": len(x), "window_s": [start_s, start_s + periods * T]}
 
 
+def second_order_readings(run_dirs: dict[str, Path], start_s: float, periods: int) -> dict:
+    """The second harmonic of one wave made by each paddle (label -> run dir, the
+    first-order paddle's labelled "order 1"): flume_second_harmonic of each run, and under
+    "against_first_order" the free harmonic read against the first-order paddle's along
+    all the gauges (second_harmonic_against_first_order): its height at the paddle's face
+    with its standard error, for a second-order paddle its share of the first-order one's
+    (the issue's at most 10 %) and what its own second-order motion made of the free wave
+    it was to cancel (amplitude against the needed, phase error)."""
+    out = {}
+    for name, run_dir in run_dirs.items():
+        out[name] = flume_second_harmonic(run_dir, periods, start_s)
+        r = second_harmonic_against_first_order(run_dirs["order 1"], run_dir, start_s, periods)
+        reading = {"free_height_rel": r["second"]["free_height_rel"],
+                   "free_height_se_rel": r["second"]["free_height_se_rel"],
+                   "residual_rel": r["second"]["residual_rel"],
+                   "incident_rel": r["second"]["incident_rel"], "reflection": r["second"]["reflection"],
+                   "free_wavenumber_rel": r["free_wavenumber_rel"], "free_decay_1_m": r["free_decay_1_m"],
+                   "gauges": r["gauges"], "window_s": r["window_s"]}
+        if out[name]["order"] == 2:
+            reading.update({"free_share": r["free_share"], "own_free_over_needed": r["second_order_free_over_needed"],
+                            "own_free_phase_error_deg": r["second_order_phase_error_deg"]})
+        out[name]["against_first_order"] = reading
+    return out
+
+
 def plot_second_harmonic(results: dict[str, dict], path: Path) -> None:
     """Per wave (validation's SECOND_ORDER_WAVES): the second harmonic's height along the
-    flume with each paddle (SECOND_ORDER_PADDLES), beside the bound harmonic of the
+    flume with each paddle (SECOND_ORDER_PADDLES; second_order_readings' results, the free
+    part read against the first-order paddle's), beside the bound harmonic of the
     second-order Stokes wave on each run's measured first harmonic."""
     import matplotlib
     matplotlib.use("Agg")
@@ -1190,8 +1217,8 @@ def plot_second_harmonic(results: dict[str, dict], path: Path) -> None:
     for ax, (label, runs) in zip(axes[0], results.items()):
         for (name, r), colour in zip(runs.items(), ("C0", "C1", "C3")):
             x = np.array(r["x_m"])
-            ax.plot(x, r["second_height_rel"], "o-", color=colour,
-                    label=f"{name}: free part {r['free_height_rel']:.3f} H")
+            free = r["against_first_order"]["free_height_rel"]
+            ax.plot(x, r["second_height_rel"], "o-", color=colour, label=f"{name}: free part {free:.3f} H at the face")
             bound = r["stokes_bound_rel"] * np.array(r["first_height_rel"]) ** 2   # B2 grows as H1^2
             ax.plot(x, bound, ":", color=colour,
                     label=f"Stokes bound harmonic on {name}'s first harmonic")
@@ -1211,6 +1238,33 @@ def run_sloshing(run_dir: Path, spacing_m: float = 0.01, end_time_s: float = 8.0
     run_case("sloshing", run_dir, [f"particles.spacing_m={spacing_m}", f"time.end_time_s={end_time_s}",
                                    "output.vtu=false", *overrides])
     return sloshing_decay(run_dir)
+
+
+def sloshing_box_overrides(length_m: float, depth_m: float, amplitude_m: float) -> list[str]:
+    """Case overrides that reshape the built-in `sloshing` box: its tank length_m long,
+    still depth depth_m, the water's surface at rest h + a cos(pi x / L) (a polygon of
+    points every 5 mm along the top), the gauges 3 cm from each wall and at the middle."""
+    n = int(round(length_m / 0.005))
+    xs = [round(length_m - i * length_m / n, 5) for i in range(n + 1)]
+    top = [[x, round(depth_m + amplitude_m * math.cos(math.pi * x / length_m), 5)] for x in xs]
+    vertices = [[0.0, 0.0], [length_m, 0.0], *top]
+    height = depth_m + 0.25
+    return [f"domain.x_max_m={length_m}", f"domain.y_max_m={height}",
+            f"solids=[{{type = 'tank', name = 'tank', x_min_m = 0.0, x_max_m = {length_m}, y_min_m = 0.0, "
+            f"y_max_m = {height}}}]",
+            "fluid_regions=[{type = 'polygon', name = 'water', vertices_m = " + json.dumps(vertices) + "}]",
+            f"gauges=[{{name = 'left', x_m = 0.03}}, {{name = 'middle', x_m = {length_m / 2}}}, "
+            f"{{name = 'right', x_m = {length_m - 0.03:.4f}}}]"]
+
+
+# the deep box of docs/validation.md ("The surface rows' divergence"): kh = 2.99, at
+# d = 1 cm the particles per wavelength and per height of the flume's kh = 3 wave at 0.5 cm
+DEEP_BOX = (0.42, 0.4, 0.02)    # length, still depth, amplitude (m)
+
+
+def run_deep_sloshing(run_dir: Path, end_time_s: float = 4.0, overrides=()) -> dict:
+    """run_sloshing in the deep box (DEEP_BOX: L = 0.42 m, h = 0.4 m, a = 2 cm) at d = 1 cm."""
+    return run_sloshing(run_dir, 0.01, end_time_s, [*sloshing_box_overrides(*DEEP_BOX), *overrides])
 
 
 def sloshing_amplitude(run_dir: Path) -> tuple[np.ndarray, np.ndarray, float, float]:
@@ -1395,13 +1449,23 @@ def plot_channel(run_dir: Path, path: Path) -> None:
 
 
 VALIDATIONS = ("hydrostatic", "still_water", "plate", "impact", "dam_break", "channel", "waves", "flume",
-               "focused_group", "sloshing", "regular_absorption", "second_order")
+               "flume_depths", "focused_group", "sloshing", "regular_absorption", "second_order")
+
+# the regular waves of `mpsfloe validate --only flume_depths`: the wave_flume's other
+# depths (kh = 1.04 is the flume group's), H a third of Miche's limit in its 0.2 m:
+# label -> (H, T, overrides); kh = 0.5 is cnoidal (Ursell number 43) and is made as a
+# cnoidal train by Goring's law (docs/validation.md, "Regular waves in a flume")
+FLUME_DEPTH_WAVES = {'kh = 0.5 (H = 5.5 cm, T = 1.866 s), cnoidal train (theory = "long_wave")':
+                         (0.055, 1.866, ['wavemaker.theory="long_wave"']),
+                     "kh = 2 (H = 2.9 cm, T = 0.646 s)": (0.029, 0.646, []),
+                     "kh = 3 (H = 2.0 cm, T = 0.519 s)": (0.020, 0.519, []),
+                     "kh = 3, the second-order paddle (wavemaker.order = 2)": (0.020, 0.519, ["wavemaker.order=2"])}
 
 # the regular waves of `mpsfloe validate --only second_order` (H a third of Miche's limit
-# in the wave_flume's 0.2 m): label -> (T, H, window start, periods); each window starts
-# once the free second harmonic has reached six or more gauges
-SECOND_ORDER_WAVES = {"kh = 0.69 (T = 1.4 s, H = 5.2 cm)": (1.4, 0.052, 5.0, 4),
-                      "kh = 0.82 (T = 1.2 s, H = 4.9 cm)": (1.2, 0.049, 6.0, 4)}
+# in the wave_flume's 0.2 m): label -> (T, H, window start, periods, end time); each window
+# starts once the free second harmonic has reached the gauges to 3.1 m
+SECOND_ORDER_WAVES = {"kh = 0.69 (T = 1.4 s, H = 5.2 cm)": (1.4, 0.052, 7.3, 6, 16.0),
+                      "kh = 0.82 (T = 1.2 s, H = 4.9 cm)": (1.2, 0.049, 8.0, 6, 16.0)}
 # ... each made by these paddles: label -> (wavemaker.order, wavemaker.second_order_theory)
 SECOND_ORDER_PADDLES = {"order 1": (1, "full"), "order 2, long-wave theory": (2, "long_wave"),
                         "order 2, full theory": (2, "full")}
@@ -1425,8 +1489,10 @@ SLOSHING_RUNS = {"standard, d = 1 cm": (0.01, ['mps.scheme="standard"']),
                  "refined, the wave cases' corrected pair form, a cap of two spacings and square start, d = 1 cm":
                      (0.01, WAVE_CASES_GRADIENT),
                  "the same, d = 0.5 cm": (0.005, WAVE_CASES_GRADIENT),
-                 "the wave_flume's stages (the same with the corrected divergence model), d = 1 cm":
-                     (0.01, [*WAVE_CASES_GRADIENT, 'mps.divergence_model="corrected"'])}
+                 "the same with the corrected divergence model, d = 1 cm":
+                     (0.01, [*WAVE_CASES_GRADIENT, 'mps.divergence_model="corrected"']),
+                 "the wave_flume's stages and step (the same with the verlet integrator), d = 1 cm":
+                     (0.01, [*WAVE_CASES_GRADIENT, 'mps.divergence_model="corrected"', 'time.integrator="verlet"'])}
 
 
 def validate_all(out_dir: Path, only=None) -> dict:
@@ -1517,28 +1583,33 @@ def validate_all(out_dir: Path, only=None) -> dict:
             summary["paddle_theory"] = {th: run_short_crest(Path(tmp) / f"crest_{th}", th)
                                         for th in ("long_wave", "linear")}
         if "flume" in wanted:
-            flumes = (("standard", ['mps.scheme="standard"']),
-                      ("standard, no collisions", ['mps.scheme="standard"', 'mps.collision="off"']),
+            euler = 'time.integrator="euler"'    # the seed's step, the wave_flume's before session 30
+            flumes = (("standard", ['mps.scheme="standard"', euler]),
+                      ("standard, no collisions", ['mps.scheme="standard"', 'mps.collision="off"', euler]),
                       ("refined", ['mps.scheme="refined"']),
-                      ("refined, the plain divergence model (session 28)",
-                       ['mps.scheme="refined"', 'mps.divergence_model="plain"']),
+                      ("refined, the euler integrator (session 29)", ['mps.scheme="refined"', euler]),
+                      ("refined, the euler integrator and the plain divergence model (session 28)",
+                       ['mps.scheme="refined"', 'mps.divergence_model="plain"', euler]),
                       ("refined, the plain pair form, a cap of one spacing (session 26)",
                        ['mps.scheme="refined"', 'mps.split_pair_matrix="plain"', "mps.split_head_d=1.0",
-                        'mps.divergence_model="plain"']),
+                        'mps.divergence_model="plain"', euler]),
                       ("refined, the plain pair form, the preset's 2 cm cap",
                        ['mps.scheme="refined"', 'mps.split_pair_matrix="plain"', "mps.split_head_d=2.0",
-                        'mps.divergence_model="plain"']))
+                        'mps.divergence_model="plain"', euler]))
             summary["flume"] = {label: run_flume(Path(tmp) / f"flume_{n}", overrides=over)
                                 for n, (label, over) in enumerate(flumes)}
+        if "flume_depths" in wanted:
+            summary["flume_depths"] = {label: run_flume(Path(tmp) / f"flume_depth_{n}", H, T, over)
+                                       for n, (label, (H, T, over)) in enumerate(FLUME_DEPTH_WAVES.items())}
         if "second_order" in wanted:
             second = {}
-            for n, (label, (T, H, start, periods)) in enumerate(SECOND_ORDER_WAVES.items()):
-                second[label] = {}
-                for m, (name, (order, theory)) in enumerate(SECOND_ORDER_PADDLES.items()):
-                    second[label][name] = run_flume_second_harmonic(
-                        Path(tmp) / f"second_{n}_{m}", order, start, periods, 11.0,
-                        [f"wavemaker.period_s={T}", f"wavemaker.height_m={H}",
-                         f'wavemaker.second_order_theory="{theory}"'])
+            for n, (label, (T, H, start, periods, end)) in enumerate(SECOND_ORDER_WAVES.items()):
+                dirs = {name: Path(tmp) / f"second_{n}_{m}" for m, name in enumerate(SECOND_ORDER_PADDLES)}
+                for name, (order, theory) in SECOND_ORDER_PADDLES.items():
+                    run_flume_second_harmonic(dirs[name], order, start, periods, end,
+                                              [f"wavemaker.period_s={T}", f"wavemaker.height_m={H}",
+                                               f'wavemaker.second_order_theory="{theory}"'])
+                second[label] = second_order_readings(dirs, start, periods)
             plot_second_harmonic(second, out_dir / "second_harmonic.png")
             summary["second_order"] = second
         if "focused_group" in wanted:
