@@ -73,20 +73,23 @@ class ExplicitPredictor:
 class Collision:
     """The close-pair collision of the Koshizuka lab's reference code (kernels/collision.py):
     approaching pairs closer than mps.collision_distance_d exchange momentum with
-    restitution mps.restitution; positions move by the velocity change times dt."""
+    restitution mps.restitution; positions move by the velocity change times w dt, w =
+    Model.position_weight (1; 1/2 under the verlet integrator, whose second half drift
+    carries the other half), so the step moves a particle by the change times dt either way."""
 
-    def __init__(self, distance_m: float, restitution: float):
+    def __init__(self, distance_m: float, restitution: float, position_weight: float = 1.0):
         self.distance_m = distance_m
         self.restitution = restitution
+        self.position_weight = position_weight
 
     @classmethod
     def from_case(cls, case, model: Model):
-        return cls(case.mps.collision_distance_d * model.spacing_m, case.mps.restitution)
+        return cls(case.mps.collision_distance_d * model.spacing_m, case.mps.restitution, model.position_weight)
 
     def apply(self, s, role, nlist, dt_s: float) -> None:
         vel_after = collide(s.pos_m, s.vel_m_s, s.density_kg_m3, role, s.body, nlist.near.ptr,
                             nlist.near.idx, self.distance_m, self.restitution)
-        s.pos_m += (vel_after - s.vel_m_s) * dt_s
+        s.pos_m += (vel_after - s.vel_m_s) * (self.position_weight * dt_s)
         s.vel_m_s = vel_after
 
 
@@ -96,19 +99,24 @@ class DynamicStabilisation:
     (kernels/collision.py: dynamic_stabilisation); C = time.courant, the largest
     fraction of d a particle moves in a step (OpenMPS's choice of d_DS). Unlike the
     collision model it acts on positions whatever the pair's relative velocity, and
-    it has no restitution to choose."""
+    it has no restitution to choose. The shift s comes with the velocity s / dt; the
+    positions take w s at once (w = Model.position_weight: 1; 1/2 under the verlet
+    integrator, whose second half drift adds the other half), so the step moves a
+    particle by s either way (the whole s at once under verlet pushed 1.5 s, and at
+    1 ms steps doubled the deep box's decay, docs/validation.md, "The time integrator")."""
 
-    def __init__(self, distance_m: float):
+    def __init__(self, distance_m: float, position_weight: float = 1.0):
         self.distance_m = distance_m
+        self.position_weight = position_weight
 
     @classmethod
     def from_case(cls, case, model: Model):
-        return cls((1.0 - case.time.courant) * model.spacing_m)
+        return cls((1.0 - case.time.courant) * model.spacing_m, model.position_weight)
 
     def apply(self, s, role, nlist, dt_s: float) -> None:
         shift = dynamic_stabilisation(s.pos_m, s.density_kg_m3, role, s.body, nlist.near.ptr,
                                       nlist.near.idx, self.distance_m)
-        s.pos_m += shift
+        s.pos_m += self.position_weight * shift
         s.vel_m_s += shift / dt_s
 
 
