@@ -1454,9 +1454,13 @@ VALIDATIONS = ("hydrostatic", "still_water", "plate", "impact", "dam_break", "ch
 # the regular waves of `mpsfloe validate --only flume_depths`: the wave_flume's other
 # depths (kh = 1.04 is the flume group's), H a third of Miche's limit in its 0.2 m:
 # label -> (H, T, overrides); kh = 0.5 is cnoidal (Ursell number 43) and is made as a
-# cnoidal train by Goring's law (docs/validation.md, "Regular waves in a flume")
-FLUME_DEPTH_WAVES = {'kh = 0.5 (H = 5.5 cm, T = 1.866 s), cnoidal train (theory = "long_wave")':
-                         (0.055, 1.866, ['wavemaker.theory="long_wave"']),
+# cnoidal train by Goring's law, in the flume lengthened to 6.2 m so that its beach is 3 m
+# long (the 1.5 m beach returns 0.09 of this 2.6 m wave; docs/validation.md, "Regular
+# waves in a flume")
+LONG_BEACH = ["domain.x_max_m=6.2", "solids.0.x_max_m=6.2", "fluid_regions.0.x_max_m=6.2",
+              "damping_zones.0.x_end_m=6.2"]
+FLUME_DEPTH_WAVES = {'kh = 0.5 (H = 5.5 cm, T = 1.866 s), cnoidal train (theory = "long_wave"), a 3 m beach':
+                         (0.055, 1.866, ['wavemaker.theory="long_wave"', *LONG_BEACH]),
                      "kh = 2 (H = 2.9 cm, T = 0.646 s)": (0.029, 0.646, []),
                      "kh = 3 (H = 2.0 cm, T = 0.519 s)": (0.020, 0.519, []),
                      "kh = 3, the second-order paddle (wavemaker.order = 2)": (0.020, 0.519, ["wavemaker.order=2"])}
