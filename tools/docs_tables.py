@@ -356,17 +356,16 @@ def flume_depths_table(res: dict) -> str:
     runs = res.get("flume_depths")
     if not runs:
         return "(not measured yet: run `mpsfloe validate --only flume_depths`)\n"
-    first = next(iter(runs.values()))
-    lines = [f"The wave_flume's stages, d = {100 * first['spacing_m']:g} cm, H a third of Miche's limit, over five "
-             "periods once the train is established at D: at each gauge the wave's height, crest to trough of the "
-             "record rebuilt from its first three harmonics, as a share of H, and in brackets its first harmonic's, "
-             "then the incident first harmonic and the reflection coefficient from A and B (B a quarter "
-             "wavelength behind A):", "",
-             "| wave | kh | window | A | B | C | D | incident | reflection | gauges within 5 % of H |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["The wave_flume's stages and step, H a third of Miche's limit, over five periods once the train "
+             "is established at D: at each gauge the wave's height, crest to trough of the record rebuilt from its "
+             "first three harmonics, as a share of H, and in brackets its first harmonic's, then the incident first "
+             "harmonic and the reflection coefficient from A and B (B a quarter wavelength behind A):", "",
+             "| wave | kh | d | window | A | B | C | D | incident | reflection | gauges within 5 % of H |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, r in runs.items():
         within = [n for n, v in r["gauges"].items() if abs(v["height"] - 1.0) <= 0.05]
-        lines.append(f"| {label} | {r['kh']:.2f} | {r['window_s'][0]:.2f}-{r['window_s'][1]:.2f} s | "
+        lines.append(f"| {label} | {r['kh']:.2f} | {100 * r['spacing_m']:g} cm | "
+                     f"{r['window_s'][0]:.2f}-{r['window_s'][1]:.2f} s | "
                      + " | ".join(f"{v['height']:.3f} ({v['first']:.3f}) at {v['x_m']:.2f} m"
                                   for v in r["gauges"].values())
                      + f" | {r['incident']:.3f} | {r['reflection']:.2f} | {', '.join(within) or 'none'} |")

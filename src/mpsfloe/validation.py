@@ -1463,7 +1463,9 @@ FLUME_DEPTH_WAVES = {'kh = 0.5 (H = 5.5 cm, T = 1.866 s), cnoidal train (theory 
                          (0.055, 1.866, ['wavemaker.theory="long_wave"', *LONG_BEACH]),
                      "kh = 2 (H = 2.9 cm, T = 0.646 s)": (0.029, 0.646, []),
                      "kh = 3 (H = 2.0 cm, T = 0.519 s)": (0.020, 0.519, []),
-                     "kh = 3, the second-order paddle (wavemaker.order = 2)": (0.020, 0.519, ["wavemaker.order=2"])}
+                     "kh = 3, the second-order paddle (wavemaker.order = 2)": (0.020, 0.519, ["wavemaker.order=2"]),
+                     "kh = 3, the second-order paddle, d = 0.5 cm": (0.020, 0.519, [
+                         "wavemaker.order=2", "particles.spacing_m=0.005", "time.max_dt_s=0.001"])}
 
 # the regular waves of `mpsfloe validate --only second_order` (H a third of Miche's limit
 # in the wave_flume's 0.2 m): label -> (T, H, window start, periods, end time); each window
