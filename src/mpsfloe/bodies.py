@@ -159,9 +159,9 @@ class RigidBodies(Component):
         new_angle = self._a0 + omega_move * dt_s
         if self.seed_update:
             q = self._arms
-            u = T[k] + omega[k, None] * np.column_stack([-q[:, 1], q[:, 0]])  # eq. 9
-            u_move = u if not self.half_drift else T_move[k] + omega_move[k, None] * np.column_stack([-q[:, 1], q[:, 0]])
-            new_pos = self._pos0 + u_move * dt_s                              # eq. 10
+            tangent = np.column_stack([-q[:, 1], q[:, 0]])
+            u = T[k] + omega[k, None] * tangent                               # eq. 9
+            new_pos = self._pos0 + (T_move[k] + omega_move[k, None] * tangent) * dt_s  # eq. 10
             new_centroid = body_means(new_pos, k, self.count)
         else:
             new_centroid = self._c0 + T_move * dt_s
