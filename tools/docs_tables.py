@@ -329,6 +329,11 @@ def regular_absorption_table(res: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def gauges_within_5_percent(run: dict) -> list[str]:
+    """The gauges of a run_flume result whose height is within 5 % of the asked H."""
+    return [n for n, v in run["gauges"].items() if abs(v["height"] - 1.0) <= 0.05]
+
+
 def flume_table(res: dict) -> str:
     """Regular waves in the flume with a beach, per scheme (validation.run_flume)."""
     runs = res.get("flume")
@@ -345,7 +350,7 @@ def flume_table(res: dict) -> str:
              "| scheme | " + " | ".join(f"{n} ({v['x_m']:.2f} m)" for n, v in first["gauges"].items())
              + " | incident | reflection | gauges within 5 % of H |", "|---" * (len(names) + 4) + "|"]
     for label, r in runs.items():
-        within = [n for n, v in r["gauges"].items() if abs(v["height"] - 1.0) <= 0.05]
+        within = gauges_within_5_percent(r)
         lines.append(f"| {label} | " + " | ".join(f"{v['height']:.3f} ({v['first']:.3f})" for v in r["gauges"].values())
                      + f" | {r['incident']:.3f} | {r['reflection']:.2f} | {', '.join(within) or 'none'} |")
     return "\n".join(lines) + "\n"
@@ -363,7 +368,7 @@ def flume_depths_table(res: dict) -> str:
              "| wave | kh | d | window | A | B | C | D | incident | reflection | gauges within 5 % of H |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, r in runs.items():
-        within = [n for n, v in r["gauges"].items() if abs(v["height"] - 1.0) <= 0.05]
+        within = gauges_within_5_percent(r)
         lines.append(f"| {label} | {r['kh']:.2f} | {100 * r['spacing_m']:g} cm | "
                      f"{r['window_s'][0]:.2f}-{r['window_s'][1]:.2f} s | "
                      + " | ".join(f"{v['height']:.3f} ({v['first']:.3f}) at {v['x_m']:.2f} m"

@@ -1457,8 +1457,9 @@ VALIDATIONS = ("hydrostatic", "still_water", "plate", "impact", "dam_break", "ch
 # cnoidal train by Goring's law, in the flume lengthened to 6.2 m so that its beach is 3 m
 # long (the 1.5 m beach returns 0.09 of this 2.6 m wave; docs/validation.md, "Regular
 # waves in a flume")
-LONG_BEACH = ["domain.x_max_m=6.2", "solids.0.x_max_m=6.2", "fluid_regions.0.x_max_m=6.2",
-              "damping_zones.0.x_end_m=6.2"]
+LONG_BEACH_END_M = 6.2   # the beach runs from 3.2 m, as in the wave_flume, to the new end wall
+LONG_BEACH = [f"{key}={LONG_BEACH_END_M}" for key in ("domain.x_max_m", "solids.0.x_max_m", "fluid_regions.0.x_max_m",
+                                                      "damping_zones.0.x_end_m")]
 FLUME_DEPTH_WAVES = {'kh = 0.5 (H = 5.5 cm, T = 1.866 s), cnoidal train (theory = "long_wave"), a 3 m beach':
                          (0.055, 1.866, ['wavemaker.theory="long_wave"', *LONG_BEACH]),
                      "kh = 2 (H = 2.9 cm, T = 0.646 s)": (0.029, 0.646, []),

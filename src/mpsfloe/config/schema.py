@@ -197,7 +197,8 @@ class TimeCfg(Strict):
     (dt/2) u, the PPE at r*, then r = r* + (dt/2) u^(n+1): symplectic, second order in dt
     for the motion, no such loss; the density terms of the PPE (the source's relaxation,
     the compressibility) are doubled so that the half drift's displacement removes the
-    same share of the density error (kernels/motion.py; docs/physics.md)."""
+    same share of the density error, and the regulariser's shift is taken half at once,
+    half with the second drift (kernels/motion.py, Model.position_weight; docs/physics.md)."""
     end_time_s: Positive
     courant: Annotated[float, Field(strict=True, gt=0, le=1)] = 0.2
     max_dt_s: Positive = 1.0e-3
