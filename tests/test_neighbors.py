@@ -1,5 +1,6 @@
-"""The neighbour list's near rows (kernels/neighbors.py): the pairs within the short
-kernels' radius plus the skin, filtered from the full list."""
+"""The neighbour list (kernels/neighbors.py): every pair within its radius at any cell
+size, and the near rows: the pairs within the short kernels' radius plus the skin,
+filtered from the full list."""
 import numpy as np
 
 from mpsfloe.kernels.neighbors import NeighborList
@@ -10,6 +11,26 @@ from mpsfloe.state import DUMMY, FLUID, roles
 def _cloud(n=400, seed=5, d=0.01):
     rng = np.random.default_rng(seed)
     return rng.uniform(0, 0.15, (n, 2)), rng
+
+
+def test_rows_are_every_pair_within_the_radius_at_any_cell_size():
+    """The full rows hold every pair closer than the list radius and no other, sorted by
+    index, whether the cells are the radius (reach 1) or a half or a third of it, on a
+    cloud that spans the grid's edges and has particles outside it (clamped to the edge
+    cells)."""
+    d = 0.01
+    pos, rng = _cloud(600, seed=11)
+    pos = np.vstack([pos, [[-0.05, 0.07], [0.3, 0.3], [0.149, -0.02]]])
+    r = np.hypot(*(pos[:, None, :] - pos[None, :, :]).transpose(2, 0, 1))
+    np.fill_diagonal(r, np.inf)
+    for reach in (1, 2, 3):
+        nl = NeighborList((-d, -d), (0.17, 0.17), 3.7 * d, 0.6 * d, near_radius_m=2.1 * d, reach=reach)
+        order = np.argsort(nl.cells(pos), kind="stable")   # the re-sort: ascending within a cell row
+        for p in (pos, pos[order]):
+            rp = r if p is pos else r[np.ix_(order, order)]
+            nl.build(p)
+            for i in range(len(p)):
+                assert np.array_equal(nl.idx[nl.ptr[i]:nl.ptr[i + 1]], np.flatnonzero(rp[i] < 3.7 * d)), (reach, i)
 
 
 def test_near_rows_are_the_pairs_within_their_radius_in_index_order():

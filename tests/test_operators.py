@@ -384,7 +384,8 @@ def test_space_potential_divergence_source_reads_the_motion_not_the_deficit():
     source would read their deficit n < n0 as an expansion of several per cent), and in
     a uniform expansion u = c r it is -2 c (n_i / n0) / dt: the MPS divergence of the
     particle's own neighbours; a divergence beyond mps.space_potential_divergence_limit_1_s
-    is held there. "zero" gives zero whatever the motion."""
+    is held there. "zero" gives zero whatever the motion. Only the deficient particles'
+    rows are computed (the PPE reads no other)."""
     from types import SimpleNamespace
     from mpsfloe.config import load_case
     from mpsfloe.model import Model
@@ -401,15 +402,17 @@ def test_space_potential_divergence_source_reads_the_motion_not_the_deficit():
     assert n[top] < 0.8 * model.n0_nd                     # a deficient top-row particle
     role = roles(np.full(len(pos), FLUID, np.int8))
     rel = pos - pos[centre]
+    deficient = n < model.n0_nd
+    assert deficient[top] and deficient.sum() > 20
     stage = SpacePotentialSurface.from_case(case, model)
     for vel, expected in ((np.zeros_like(pos), 0.0 * n),
                           (np.column_stack([-rel[:, 1], rel[:, 0]]) * 3.0, 0.0 * n),
                           (c * rel, -2.0 * c * n / model.n0_nd / dt)):
         s = SimpleNamespace(pos_m=pos, vel_m_s=vel, number_density=n, count=len(pos))
         b = stage.deficient_source(s, role, nl, dt, np.zeros(len(pos)))
-        assert b[[top, centre]] == pytest.approx(expected[[top, centre]], abs=1e-9 * 2 * c / dt)
+        assert b[deficient] == pytest.approx(expected[deficient], abs=1e-9 * 2 * c / dt)
     s = SimpleNamespace(pos_m=pos, vel_m_s=100.0 * c * rel, number_density=n, count=len(pos))
-    held = stage.deficient_source(s, role, nl, dt, np.zeros(len(pos)))[centre]   # div u = 100 /s
+    held = stage.deficient_source(s, role, nl, dt, np.zeros(len(pos)))[top]   # div u = 100 n / n0 /s
     assert held == pytest.approx(-case.mps.space_potential_divergence_limit_1_s / dt, rel=1e-12)
     zero = SpacePotentialSurface.from_case(load_case("hydrostatic", ['mps.scheme="standard"',
                                                                      'mps.surface="spp"'])[0], model)

@@ -42,18 +42,19 @@ def bin_particles(cell, ncells):
 
 
 @njit(parallel=True, cache=True)
-def _candidates(cell, start, ncx, ncy):
-    """Each particle's candidates (the particles of its cell and the eight around it),
-    as prefix sums: particle i's slots in `_fill` are [slots[i], slots[i + 1])."""
+def _candidates(cell, start, ncx, ncy, reach):
+    """Each particle's candidates (the particles of the cells within `reach` cells of its
+    own, the block of (2 reach + 1)^2), as prefix sums: particle i's slots in `_fill` are
+    [slots[i], slots[i + 1])."""
     n = cell.shape[0]
     slots = np.zeros(n + 1, np.int64)
     for i in prange(n):
         cx = cell[i] % ncx
         cy = cell[i] // ncx
-        x0 = max(cx - 1, 0)
-        x1 = min(cx + 1, ncx - 1)
+        x0 = max(cx - reach, 0)
+        x1 = min(cx + reach, ncx - 1)
         c = 0
-        for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
+        for gy in range(max(cy - reach, 0), min(cy + reach + 1, ncy)):
             c += start[gy * ncx + x1 + 1] - start[gy * ncx + x0]
         slots[i + 1] = c
     return np.cumsum(slots)
@@ -72,7 +73,7 @@ def _insertion_sort(a, lo, hi):
 
 
 @njit(parallel=True, cache=True)
-def _fill(pos_m, cell, start, order, ncx, ncy, r2, slots, idx, counts, r2_near, near_idx, near_counts):
+def _fill(pos_m, cell, start, order, ncx, ncy, reach, r2, slots, idx, counts, r2_near, near_idx, near_counts):
     """Particle i's pairs within sqrt(r2), sorted by index, into its slots
     idx[slots[i]:] (their number into counts[i]); and those of them within
     sqrt(r2_near) into near_idx[slots[i]:] (near_counts[i]). One scan of the
@@ -82,12 +83,12 @@ def _fill(pos_m, cell, start, order, ncx, ncy, r2, slots, idx, counts, r2_near, 
     for i in prange(n):
         cx = cell[i] % ncx
         cy = cell[i] // ncx
-        x0 = max(cx - 1, 0)
-        x1 = min(cx + 1, ncx - 1)
+        x0 = max(cx - reach, 0)
+        x1 = min(cx + reach, ncx - 1)
         c = slots[i]
         xi = pos_m[i, 0]
         yi = pos_m[i, 1]
-        for gy in range(max(cy - 1, 0), min(cy + 2, ncy)):
+        for gy in range(max(cy - reach, 0), min(cy + reach + 1, ncy)):
             for k in range(start[gy * ncx + x0], start[gy * ncx + x1 + 1]):
                 j = order[k]
                 dx = pos_m[j, 0] - xi
@@ -114,11 +115,12 @@ def _fill(pos_m, cell, start, order, ncx, ncy, r2, slots, idx, counts, r2_near, 
 
 @njit(parallel=True, cache=True)
 def _compact(slots, slot_idx, ptr, idx):
-    """The rows moved from their slots (row i at slot_idx[slots[i]:]) into CSR order."""
+    """The rows moved from their slots (row i at slot_idx[slots[i]:]) into CSR order
+    (slice copies: vector moves)."""
     for i in prange(ptr.shape[0] - 1):
         src = slots[i]
-        for k in range(ptr[i + 1] - ptr[i]):
-            idx[ptr[i] + k] = slot_idx[src + k]
+        a, b = ptr[i], ptr[i + 1]
+        idx[a:b] = slot_idx[src:src + b - a]
 
 
 def _packed(slots, slot_idx, counts):
@@ -150,7 +152,14 @@ def max_displacement(pos_m, pos_ref_m):
 
 
 class NeighborList:
-    """Verlet list over a fixed grid of square cells (cell size = list radius).
+    """Verlet list over a fixed grid of square cells.
+
+    The particles are binned in cells of a `reach`-th of the list radius and each scans
+    the (2 reach + 1)^2 cells around its own: at reach 2 that is 6.25 r^2 of candidates
+    against 9 r^2 for cells of the radius (the circle itself is pi r^2), so a build
+    computes a third fewer distances. The particles' re-sort follows the same cells
+    (`cells`), so each row of cells holds ascending indices and the rows come out of the
+    scan nearly sorted.
 
     near_radius_m: the kernels of the shorter radius (number density, the gradient, the
     collision; re_nd = 2.1 d against the Laplacian's 3.1 d) read `near`, the pairs closer
@@ -159,34 +168,38 @@ class NeighborList:
     no near_radius_m is given or it is not shorter."""
 
     def __init__(self, origin_m, extent_m, radius_m: float, skin_m: float,
-                 near_radius_m: float | None = None):
+                 near_radius_m: float | None = None, reach: int = 2):
         self.radius_m = float(radius_m)
         self.skin_m = float(skin_m)
         self.near_list_radius_m = None if near_radius_m is None or near_radius_m + skin_m >= radius_m \
             else float(near_radius_m + skin_m)
         self.near = Rows(np.zeros(1, np.int64), np.zeros(0, np.int32))
         self.origin_m = np.asarray(origin_m, dtype=np.float64)
-        self.ncx = max(int(np.ceil(extent_m[0] / radius_m)), 1)
-        self.ncy = max(int(np.ceil(extent_m[1] / radius_m)), 1)
+        self.reach = int(reach)
+        self.cell_m = self.radius_m / self.reach
+        self.ncx = max(int(np.ceil(extent_m[0] / self.cell_m)), 1)
+        self.ncy = max(int(np.ceil(extent_m[1] / self.cell_m)), 1)
         self.ptr = np.zeros(1, np.int64)
         self.idx = np.zeros(0, np.int32)   # 32 bits: every kernel streams it
         self.pos_at_build_m = np.zeros((0, 2))
         self.builds = 0
 
     def cells(self, pos_m):
-        return cell_index(pos_m, self.origin_m, self.radius_m, self.ncx, self.ncy)
+        """Each particle's linear cell index (the search's and the re-sort's)."""
+        return cell_index(pos_m, self.origin_m, self.cell_m, self.ncx, self.ncy)
 
     def build(self, pos_m) -> None:
+        ncx, ncy = self.ncx, self.ncy
         cell = self.cells(pos_m)
-        start, order = bin_particles(cell, self.ncx * self.ncy)
+        start, order = bin_particles(cell, ncx * ncy)
         with_near = self.near_list_radius_m is not None
         r2_near = self.near_list_radius_m ** 2 if with_near else 0.0
         n = pos_m.shape[0]
-        slots = _candidates(cell, start, self.ncx, self.ncy)
+        slots = _candidates(cell, start, ncx, ncy, self.reach)
         slot_idx = np.empty(slots[-1], np.int32)
         near_slot_idx = np.empty(slots[-1] if with_near else 0, np.int32)
         counts, near_counts = np.empty(n, np.int64), np.zeros(n, np.int64)
-        _fill(pos_m, cell, start, order, self.ncx, self.ncy, self.radius_m ** 2, slots, slot_idx, counts,
+        _fill(pos_m, cell, start, order, ncx, ncy, self.reach, self.radius_m ** 2, slots, slot_idx, counts,
               r2_near, near_slot_idx, near_counts)
         self.ptr, self.idx = _packed(slots, slot_idx, counts)
         self.near = Rows(*_packed(slots, near_slot_idx, near_counts)) if with_near else Rows(self.ptr, self.idx)

@@ -134,16 +134,18 @@ def space_potential_extrapolated(pos_m, deficient, ptr, idx, model, re_lap_m, la
     n = pos_m.shape[0]
     lap_s = np.zeros(n)
     re2 = re_lap_m * re_lap_m
-    for i in prange(n):
-        near = deficient[i]
+    near = deficient.copy()   # deficient, or with a deficient particle within re_lap
+    for i in prange(n):       # from the deficient rows (a few per cent), the pairs being symmetric
+        if not deficient[i]:
+            continue
         for k in range(ptr[i], ptr[i + 1]):
-            if near:
-                break
             j = idx[k]
             dx = pos_m[j, 0] - pos_m[i, 0]
             dy = pos_m[j, 1] - pos_m[i, 1]
-            near = deficient[j] and dx * dx + dy * dy < re2
-        if not near:
+            if dx * dx + dy * dy < re2:
+                near[j] = True   # every writer writes True
+    for i in prange(n):
+        if not near[i]:
             continue
         lap = 0.0
         mx = 0.0
@@ -354,17 +356,49 @@ def gradient_split(pos_m, p, cap_Pa, ptr, idx, re_m, n0, role, corrected_rows):
     corrected_rows[i] (D/n0 elsewhere, and where the neighbourhood is too one-sided for
     C_i, as in gradient_scalar). On the ideal lattice it is the plain model of p, exact for
     a linear field; cap_Pa above every pressure gives the antisymmetric form, cap_Pa = 0
-    the (corrected) difference form. Each part is _gradient_row's (only GRADIENT-role
-    neighbours count), two passes over i's neighbours."""
+    the (corrected) difference form. Only GRADIENT-role neighbours count (as in
+    _gradient_row); both parts and the moments are summed in one pass over i's
+    neighbours."""
     q = np.minimum(p, cap_Pa)
     excess = p - q
     n = pos_m.shape[0]
     out = np.zeros((n, 2))
     for i in prange(n):
-        ax, ay = _gradient_row(pos_m, q, -q[i], ptr, idx, re_m, n0, role, False, i)
-        bx, by = _gradient_row(pos_m, excess, excess[i], ptr, idx, re_m, n0, role, corrected_rows[i], i)
-        out[i, 0] = ax + bx
-        out[i, 1] = ay + by
+        corrected = corrected_rows[i]
+        ax = 0.0
+        ay = 0.0
+        bx = 0.0
+        by = 0.0
+        mxx = 0.0
+        mxy = 0.0
+        myy = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if (role[j] & GRADIENT) == 0:
+                continue
+            dx = pos_m[j, 0] - pos_m[i, 0]
+            dy = pos_m[j, 1] - pos_m[i, 1]
+            r2 = dx * dx + dy * dy
+            w = weight(np.sqrt(r2), re_m)
+            if w == 0.0:
+                continue
+            f = (q[j] + q[i]) * w / r2
+            ax += f * dx
+            ay += f * dy
+            e = (excess[j] - excess[i]) * w / r2
+            bx += e * dx
+            by += e * dy
+            if corrected:
+                mxx += w * dx * dx / r2
+                mxy += w * dx * dy / r2
+                myy += w * dy * dy / r2
+        det = mxx * myy - mxy * mxy
+        if corrected and _well_posed(det, n0):
+            out[i, 0] = 2.0 / n0 * ax + (myy * bx - mxy * by) / det
+            out[i, 1] = 2.0 / n0 * ay + (mxx * by - mxy * bx) / det
+        else:
+            out[i, 0] = 2.0 / n0 * (ax + bx)
+            out[i, 1] = 2.0 / n0 * (ay + by)
     return out
 
 
@@ -434,24 +468,49 @@ def viscous_gravity_acceleration(pos_m, vel_m_s, role, body, density_kg_m3, ptr,
     return acc
 
 
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
 def strain_rate_magnitude(pos_m, vel_m_s, role, body, ptr, idx, re_m, n0):
     """|S|_i = sqrt(2 S:S), S = (G + G^T) / 2, G = <grad u>_i the MPS gradient model of each
-    velocity component (gradient_scalar, over GRADIENT neighbours), for the fluid particles
-    (zero for bodies, walls and dummies): the strain rate of the SPS eddy viscosity
-    (Gotoh, Shibahara & Sakai 2001). Exact for a linear velocity field on the ideal
-    lattice: |a| for the shear u = (a y, 0), 0 for a rotation."""
-    u = np.ascontiguousarray(vel_m_s[:, 0])
-    v = np.ascontiguousarray(vel_m_s[:, 1])
-    gu = gradient_scalar(pos_m, u, u, ptr, idx, re_m, n0, role, False)
-    gv = gradient_scalar(pos_m, v, v, ptr, idx, re_m, n0, role, False)
-    sxx, syy, sxy = gu[:, 0], gv[:, 1], 0.5 * (gu[:, 1] + gv[:, 0])
-    out = np.sqrt(2.0 * (sxx * sxx + syy * syy + 2.0 * sxy * sxy))
-    out[((role & MOVES) == 0) | (body >= 0)] = 0.0
+    velocity component (as gradient_scalar's plain model, over GRADIENT neighbours; both
+    components in one pass), for the fluid particles (zero for bodies, walls and dummies):
+    the strain rate of the SPS eddy viscosity (Gotoh, Shibahara & Sakai 2001). Exact for a
+    linear velocity field on the ideal lattice: |a| for the shear u = (a y, 0), 0 for a
+    rotation."""
+    n = pos_m.shape[0]
+    out = np.zeros(n)
+    a = 2.0 / n0
+    for i in prange(n):
+        if (role[i] & MOVES) == 0 or body[i] >= 0:
+            continue
+        uxx = 0.0
+        uxy = 0.0
+        vxx = 0.0
+        vxy = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if (role[j] & GRADIENT) == 0:
+                continue
+            dx = pos_m[j, 0] - pos_m[i, 0]
+            dy = pos_m[j, 1] - pos_m[i, 1]
+            r2 = dx * dx + dy * dy
+            w = weight(np.sqrt(r2), re_m)
+            if w == 0.0:
+                continue
+            fu = (vel_m_s[j, 0] - vel_m_s[i, 0]) * w / r2
+            fv = (vel_m_s[j, 1] - vel_m_s[i, 1]) * w / r2
+            uxx += fu * dx
+            uxy += fu * dy
+            vxx += fv * dx
+            vxy += fv * dy
+        sxx = a * uxx
+        syy = a * vxy
+        sxy = 0.5 * a * (uxy + vxx)
+        out[i] = np.sqrt(2.0 * (sxx * sxx + syy * syy + 2.0 * sxy * sxy))
     return out
 
 
 @njit(parallel=True, cache=True, fastmath=FASTMATH)
-def divergence_vector(pos_m, vel_m_s, ptr, idx, re_m, n0, role, corrected=False):
+def divergence_vector(pos_m, vel_m_s, ptr, idx, re_m, n0, role, corrected=False, rows=None):
     """<div u>_i = D/n0 sum_j (u_j - u_i) . r_ij w_ij / |r_ij|^2 (the MPS divergence model),
     over the GRADIENT-role particles and neighbours (zero for dummies). corrected: the
     trace of the velocity gradient with the corrective matrix, tr(sum_j (u_j - u_i) (x)
@@ -459,12 +518,13 @@ def divergence_vector(pos_m, vel_m_s, ptr, idx, re_m, n0, role, corrected=False)
     2011), where the neighbourhood is not too one-sided (_well_posed), else D/n0: exact
     for any linear velocity field, where the plain model reads (D/n0) M_i : grad u, which
     on an anisotropic neighbourhood (the surface rows, a strained lattice) is not zero for
-    a divergence-free field with a strain rate."""
+    a divergence-free field with a strain rate. rows: a mask of the particles to compute
+    (zero elsewhere), or None for all."""
     n = pos_m.shape[0]
     out = np.zeros(n)
     a = 2.0 / n0
     for i in prange(n):
-        if (role[i] & GRADIENT) == 0:
+        if (role[i] & GRADIENT) == 0 or (rows is not None and not rows[i]):
             continue
         s = 0.0     # sum_j (u_j - u_i) . r_ij w / r^2, the plain model's sum
         gxx = 0.0   # with corrected: sum_j (u_j - u_i)_x dx w / r^2, and so on
