@@ -349,12 +349,15 @@ def test_floe_pushed_into_the_plate_corner_stays_out_of_both_faces():
 
 
 def _block_on_a_face(angle_deg: float, friction: float, push_m_s2, seconds: float, d: float = 0.01,
-                     tilt_deg: float = 0.0):
+                     tilt_deg: float = 0.0, events: list | None = None, drop_m_s: float = 0.0):
     """A dry 10 x 4 cm block (s.g. 0.91) resting on a flat face of three wall rows (y < 0,
-    normal +y) under a steady acceleration `push_m_s2` (gravity turned by the slope's angle:
-    the block on a slope, in the slope's frame), stepped on its rigid state with the body
-    contact alone (dt = 1 ms). Returns (times, centroid x, y, angle in degrees)."""
+    normal +y, the solid "floor") under a steady acceleration `push_m_s2` (gravity turned by
+    the slope's angle: the block on a slope, in the slope's frame), stepped on its rigid
+    state with the body contact alone (dt = 1 ms); drop_m_s: it starts that fast towards
+    the face, 2 cm above its rest. Returns (times, centroid x, y, angle in degrees, y
+    velocity); `events`, if given, gets the contact events (contacts.ContactLog's rows)."""
     from mpsfloe.bodies import BodyShape, RigidBodies
+    from mpsfloe.contacts import ContactLog
     from mpsfloe.kernels.neighbors import NeighborList
     from mpsfloe.state import WALL, Particles, roles
     gx, gy = np.meshgrid((np.arange(10) - 4.5) * d, (np.arange(4) - 1.5) * d)
@@ -364,8 +367,9 @@ def _block_on_a_face(angle_deg: float, friction: float, push_m_s2, seconds: floa
                                   np.full(wx.size, 1000.0), normal_m=np.tile([0.0, 1.0], (wx.size, 1)),
                                   solid=np.zeros(wx.size))
     # resting at one contact distance above the top wall row (its face at y = 0 is d/2 above)
-    centre = np.array([0.0, -0.5 * d + d + 1.5 * d])
-    shape = BodyShape("block", 910.0, offsets, centre, np.radians(tilt_deg), np.zeros(2), 0.0, np.zeros((4, 2)))
+    centre = np.array([0.0, -0.5 * d + d + 1.5 * d + (0.02 if drop_m_s else 0.0)])
+    shape = BodyShape("block", 910.0, offsets, centre, np.radians(tilt_deg), np.array([0.0, -drop_m_s]), 0.0,
+                      np.zeros((4, 2)))
     bodies = RigidBodies([shape], False, np.zeros(2), d)
     body = Particles.from_arrays(np.zeros((len(offsets), 2)), np.full(len(offsets), BODY),
                                  np.full(len(offsets), 910.0), body=np.zeros(len(offsets)), offset_m=offsets)
@@ -375,6 +379,7 @@ def _block_on_a_face(angle_deg: float, friction: float, push_m_s2, seconds: floa
     dt = 1e-3
     push = np.asarray(push_m_s2, float)
     rows = []
+    log = ContactLog(bodies, {0: "floor"})
     for step in range(int(round(seconds / dt))):
         bodies.begin_step(s)
         bodies.velocity_m_s[0] += push * dt
@@ -383,7 +388,10 @@ def _block_on_a_face(angle_deg: float, friction: float, push_m_s2, seconds: floa
         bodies.place(s)
         nl.ensure(s.pos_m)
         bodies.resolve_contacts(s, roles(s.kind), nl.ptr, nl.idx, 1.0 * d, 0.2, friction, dt)
-        rows.append(((step + 1) * dt, *bodies.centroid_m[0], np.degrees(bodies.angle_rad[0])))
+        log.after_step(s, (step + 1) * dt, dt)
+        rows.append(((step + 1) * dt, *bodies.centroid_m[0], np.degrees(bodies.angle_rad[0]), bodies.velocity_m_s[0, 1]))
+    if events is not None:
+        events.extend(log.final_rows(s, seconds))
     return np.array(rows).T
 
 
@@ -399,10 +407,10 @@ def test_a_block_on_a_slope_sticks_below_the_friction_angle_and_slides_above_it(
     atan(mu); sliding, it accelerates at g (sin theta - mu cos theta) within 3 %, and it
     does not tip (its contact rests on its two ends)."""
     critical = np.degrees(np.arctan(mu))
-    t, x, y, a = _block_on_a_face(0, mu, _slope_gravity(critical - 1.0), 1.0)
+    t, x, y, a, _ = _block_on_a_face(0, mu, _slope_gravity(critical - 1.0), 1.0)
     assert abs(x[-1] - x[0]) < 1e-3, f"slid {x[-1] - x[0]:.4f} m below the friction angle"
     for theta in (critical + 1.0, critical + 10.0):
-        t, x, y, a = _block_on_a_face(0, mu, _slope_gravity(theta), 1.0)
+        t, x, y, a, _ = _block_on_a_face(0, mu, _slope_gravity(theta), 1.0)
         th = np.radians(theta)
         expected = 9.81 * (np.sin(th) - mu * np.cos(th))
         late = t >= 0.2
@@ -412,7 +420,7 @@ def test_a_block_on_a_slope_sticks_below_the_friction_angle_and_slides_above_it(
 
 
 def test_frictionless_block_slides_at_g_sin_theta():
-    t, x, y, a = _block_on_a_face(0, 0.0, _slope_gravity(10.0), 0.5)
+    t, x, y, a, _ = _block_on_a_face(0, 0.0, _slope_gravity(10.0), 0.5)
     late = t >= 0.1
     assert 2.0 * np.polyfit(t[late], x[late], 2)[0] == pytest.approx(9.81 * np.sin(np.radians(10.0)), rel=0.03)
 
@@ -423,7 +431,7 @@ def test_a_floe_pressed_flat_against_a_face_rests_level(friction):
     (2 g, from a 0.5-degree tilt) settles flat and rests within 1 degree of the face for
     2 s, at one contact distance from it (one deepest point alone would rock it on its
     corners)."""
-    t, x, y, a = _block_on_a_face(0, friction, (0.0, -2 * 9.81), 2.0, tilt_deg=0.5)
+    t, x, y, a, _ = _block_on_a_face(0, friction, (0.0, -2 * 9.81), 2.0, tilt_deg=0.5)
     assert np.abs(a).max() < 1.0 and abs(a[-1]) < 0.1
     assert np.abs(y[t > 0.5] - (0.5 + 1.5) * 0.01).max() < 0.05 * 0.01
 
@@ -451,10 +459,12 @@ def test_a_held_floe_feels_archimedes_force(top_below_surface_m, tmp_path):
     assert lift == pytest.approx(1000.0 * 9.81 * 0.004, rel=0.02)
 
 
-def _two_blocks_colliding(restitution: float, d: float = 0.01, steps: int = 300):
+def _two_blocks_colliding(restitution: float, d: float = 0.01, steps: int = 300, events: list | None = None):
     """Two dry 10 x 4 cm blocks (s.g. 0.91 and 0.5) flying at each other at 0.5 and -0.3 m/s
     along x, no gravity, stepped on their rigid state with the body contact alone (dt = 1 ms).
-    Returns (velocities, masses) after they part."""
+    Returns (velocities, masses, spins) after they part; `events`, if given, gets the
+    contact events (contacts.ContactLog's rows)."""
+    from mpsfloe.contacts import ContactLog
     from mpsfloe.bodies import BodyShape, RigidBodies
     from mpsfloe.kernels.neighbors import NeighborList
     from mpsfloe.state import Particles, roles
@@ -469,13 +479,17 @@ def _two_blocks_colliding(restitution: float, d: float = 0.01, steps: int = 300)
     bodies.place(s)
     nl = NeighborList((-0.5, -0.5), (2.0, 1.5), 3.7 * d, 0.6 * d)
     dt = 1e-3
-    for _ in range(steps):
+    log = ContactLog(bodies, {})
+    for step in range(steps):
         bodies.begin_step(s)
         bodies.centroid_m += bodies.velocity_m_s * dt
         bodies.angle_rad += bodies.omega_rad_s * dt
         bodies.place(s)
         nl.ensure(s.pos_m)
         bodies.resolve_contacts(s, roles(s.kind), nl.ptr, nl.idx, 1.0 * d, restitution, 0.0, dt)
+        log.after_step(s, (step + 1) * dt, dt)
+    if events is not None:
+        events.extend(log.final_rows(s, steps * dt))
     return bodies.velocity_m_s.copy(), bodies.mass_kg_per_m.copy(), bodies.omega_rad_s.copy()
 
 
@@ -542,3 +556,83 @@ def test_a_polygon_body_has_the_mass_centroid_and_inertia_of_its_outline(legs_m)
     assert bodies.mass_kg_per_m[0] == pytest.approx(m, rel=0.06)
     assert np.abs(shape.centroid_m - [0.25 + a / 3, 0.2 + a / 3]).max() < 0.0025
     assert bodies.inertia_kg_m[0] == pytest.approx(m * (a * a + a * a) / 18, rel=0.12)
+
+
+def test_a_contact_event_carries_the_momentum_the_contact_gave():
+    """contacts.csv's bookkeeping (contacts.ContactLog) on the dry collision of two blocks:
+    one event between them, whose impulse is the momentum the first block gained and the
+    second lost (to round-off), its peak force the largest one-step impulse over dt, and
+    its times within the run."""
+    events = []
+    v, m, _ = _two_blocks_colliding(0.2, events=events)
+    assert len(events) == 1
+    e = events[0]
+    assert (e["body"], e["obstacle"]) == ("a", "b")
+    assert e["impulse_x_N_s_per_m"] == pytest.approx(m[0] * (v[0, 0] - 0.5), rel=1e-12)
+    assert e["impulse_x_N_s_per_m"] == pytest.approx(-m[1] * (v[1, 0] + 0.3), rel=1e-12)
+    assert e["normal_impulse_N_s_per_m"] == pytest.approx(abs(e["impulse_x_N_s_per_m"]), rel=1e-12)
+    assert abs(e["impulse_x_N_s_per_m"]) / 1e-3 <= e["peak_force_N_per_m"] * e["steps"] * (1 + 1e-12)
+    assert 0 < e["start_s"] <= e["peak_time_s"] <= e["end_s"] < 0.3
+
+
+def test_a_block_dropped_onto_a_face_gets_its_momentum_change_from_the_contact():
+    """A dry block dropped at 0.5 m/s onto a face under gravity (restitution 0.2): the
+    impact and the resting contact after it are contact events with the solid "floor" whose
+    impulses sum to the block's momentum change less gravity's impulse, m (v_end - v_0) -
+    m g T, to round-off; the impact's peak force is at least the momentum it stopped over one
+    step (m 0.5 m/s / 1 ms)."""
+    events = []
+    t, x, y, a, vy = _block_on_a_face(0, 0.0, (0.0, -9.81), 0.5, events=events, drop_m_s=0.5)
+    m = 910.0 * 40 * 0.01 ** 2
+    assert {e["obstacle"] for e in events} == {"floor"} and {e["body"] for e in events} == {"block"}
+    total = sum(e["impulse_y_N_s_per_m"] for e in events)
+    assert total == pytest.approx(m * (vy[-1] - -0.5) + m * 9.81 * t[-1], rel=1e-9)
+    assert abs(sum(e["impulse_x_N_s_per_m"] for e in events)) < 1e-12
+    assert events[0]["peak_force_N_per_m"] >= m * 0.5 / 1e-3
+    assert events[-1]["end_s"] == pytest.approx(0.5)     # resting on the face at the end
+
+
+def test_a_contact_log_resumed_from_its_checkpoint_state_writes_what_a_straight_one_does():
+    """ContactLog.state() through JSON (the checkpoint's record) and restore(): an event open
+    at the checkpoint goes on in the resumed log, which writes the same rows as the log that
+    ran straight through; an event ends after a pause of EVENT_GAP_S, not before."""
+    import json
+    from types import SimpleNamespace
+    from mpsfloe.contacts import EVENT_GAP_S, ContactLog
+    dt = 1e-3
+    gap = int(round(EVENT_GAP_S / dt))
+    touching = {k: {} for k in range(1, 100)}
+    for k in range(1, 30):                      # a on the floor, its push growing
+        touching[k][(0, -1)] = np.array([0.0, 0.01 * k, 0.01 * k])
+    for k in (10, 11, *range(10 + gap, 60)):    # a on b, apart a step less than the gap: one event
+        touching[k][(0, 1)] = np.array([-0.02 if k < 12 else -0.01, 0.0, 0.02 if k < 12 else 0.01])
+    for k in (70, 70 + gap):                    # b on the floor twice, the gap apart: two events
+        touching[k][(1, -1)] = np.array([0.0, 0.5, 0.5])
+
+    def advance(log, bodies, steps, rows):
+        for k in steps:
+            bodies.step_contacts = {key: v.copy() for key, v in touching.get(k, {}).items()}
+            log.after_step(None, k * dt, dt)
+            if k % 25 == 0:
+                rows.extend(log.sample(None, k * dt))
+
+    straight_bodies = SimpleNamespace(names=["a", "b"], step_contacts={})
+    straight, rows = ContactLog(straight_bodies, {0: "floor"}), []
+    advance(straight, straight_bodies, range(1, 100), rows)
+    rows.extend(straight.final_rows(None, 0.1))
+    first_bodies = SimpleNamespace(names=["a", "b"], step_contacts={})
+    first, resumed_rows = ContactLog(first_bodies, {0: "floor"}), []
+    advance(first, first_bodies, range(1, 20), resumed_rows)
+    record = json.loads(json.dumps(first.state()[1]))
+    bodies = SimpleNamespace(names=["a", "b"], step_contacts={})
+    resumed = ContactLog(bodies, {0: "floor"})
+    resumed.restore({}, record)
+    advance(resumed, bodies, range(20, 100), resumed_rows)
+    resumed_rows.extend(resumed.final_rows(None, 0.1))
+    assert resumed_rows == rows
+    assert [(r["body"], r["obstacle"], r["steps"]) for r in rows] == [
+        ("a", "floor", 29), ("a", "b", 2 + 60 - 10 - gap), ("b", "floor", 1), ("b", "floor", 1)]
+    assert rows[1]["impulse_x_N_s_per_m"] == pytest.approx(-0.02 * 2 - 0.01 * (60 - 10 - gap))
+    assert rows[0]["peak_force_N_per_m"] == pytest.approx(0.01 * 29 / dt) and rows[0]["peak_time_s"] == pytest.approx(0.029)
+    assert resumed.summary() == straight.summary() == {"events": 4, "largest": {
+        k: rows[2][k] for k in ("body", "obstacle", "peak_force_N_per_m", "peak_time_s", "start_s", "end_s")}}

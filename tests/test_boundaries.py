@@ -320,9 +320,30 @@ def test_hydrostatic_loads_on_a_tank_wall_and_its_bed():
 def test_the_water_lifts_the_seed_plate_by_its_submerged_underside(tmp_path):
     """plate_at_rest: the plate (0.3 m long) with its underside 2 cm below the still surface
     takes rho g h L = 58.9 N/m up, within 2 %, in loads.csv (mean over 0.5-1 s), with no net
-    horizontal force or moment about its centre (the ends' pushes cancel)."""
+    horizontal force or moment about its centre (the ends' pushes cancel). Its pressure line
+    along the underside (pressure_lines.csv) reads rho g h = 196 Pa within 2 % on average
+    over its 31 points (as the lift) and within 5 % at each (measured -4.7 to +1.9 %: the
+    still water's own pressure noise, 1.4 % of rho g H in the interior, is some 8 Pa, 4 % of
+    this shallow underside's), and the one down the tank's right wall rho g (H - y) within
+    2 % of rho g H at each point."""
     from mpsfloe.validation import read_csv, run_case
-    run_case("plate_at_rest", tmp_path, ["time.end_time_s=1.0", "output.vtu=false"])
+    run_case("plate_at_rest", tmp_path, ["time.end_time_s=1.0", "output.vtu=false",
+                                         'pressure_lines=[{name="underside", start_m=[0.35, 0.28], end_m=[0.65, 0.28]},'
+                                         ' {name="wall", start_m=[1.0, 0.02], end_m=[1.0, 0.28], points=14}]'])
+    lines = read_csv(tmp_path / "pressure_lines.csv")
+    late = lines["time_s"] >= 0.5
+    rho_g = 1000.0 * 9.81
+    under = late & (lines["line"] == "underside")
+    assert len(np.unique(lines["x_m"][under])) == 31 and np.ptp(lines["s_m"][under]) == pytest.approx(0.3)
+    assert lines["pressure_Pa"][under].mean() == pytest.approx(rho_g * 0.02, rel=0.02)
+    for x in np.unique(lines["x_m"][under]):
+        p = lines["pressure_Pa"][under & (lines["x_m"] == x)].mean()
+        assert p == pytest.approx(rho_g * 0.02, rel=0.05), f"underside at x = {x:.3f} m: {p:.1f} Pa"
+    wall = late & (lines["line"] == "wall")
+    assert len(np.unique(lines["y_m"][wall])) == 14
+    for y in np.unique(lines["y_m"][wall]):
+        p = lines["pressure_Pa"][wall & (lines["y_m"] == y)].mean()
+        assert p == pytest.approx(rho_g * (0.3 - y), abs=0.02 * rho_g * 0.3), f"wall at y = {y:.3f} m: {p:.1f} Pa"
     loads = read_csv(tmp_path / "loads.csv")
     plate = (loads["name"] == "structure") & (loads["time_s"] >= 0.5)
     fy = float(np.mean(loads["fy_N_per_m"][plate]))

@@ -293,9 +293,14 @@ def test_the_python_api_runs_a_case_and_reads_its_outputs(tmp_path):
     assert list(bodies.columns[:4]) == ["time_s", "body", "name", "x_m"] and bodies["time_s"].max() == pytest.approx(0.2)
     loads = mpsfloe.read_loads(run_dir)
     assert set(loads["name"]) == {"channel", "structure", "weir"}
+    contacts = mpsfloe.read_contacts(run_dir)
+    assert list(contacts.columns[:4]) == ["start_s", "end_s", "body", "obstacle"]
     assert mpsfloe.read_modes(run_dir)["mode"].iloc[0] in MODES
     assert mpsfloe.read_gauges(run_dir)["gauge"].nunique() == 4
     assert mpsfloe.read_summary(run_dir)["simulated_time_s"] == pytest.approx(0.2)
+    logs = mpsfloe.load_case("pier_driftwood", bodies=[{"name": "log", "shape": "circle", "diameter_m": 0.05,
+                                                        "center_m": [1.0, 0.3], "specific_gravity": 0.6}])
+    assert [(b.name, b.shape, b.diameter_m) for b in logs.bodies] == [("log", "circle", 0.05)]
     from mpsfloe.config import CaseError
     with pytest.raises(CaseError, match="spacing_m"):
         mpsfloe.load_case("floe_at_plate", particles__spacing_m=-1.0)

@@ -26,7 +26,7 @@ FLOE = ('bodies=[{name="floe", length_m=0.1, thickness_m=0.04, center_m=[0.6, 0.
 # a coarse channel with inflow, weir, sink, gauges and a floe, 2 s
 RUN = ["open_channel", "--quiet", "--set", "time.end_time_s=2.0", "--set", FLOE,
        "--set", "checkpoint.interval_s=0.25", "--set", "output.interval_s=0.25"]
-COMPARED = ("bodies.csv", "gauges.csv", "inflow.csv", "particles.pvd")
+COMPARED = ("bodies.csv", "gauges.csv", "inflow.csv", "loads.csv", "contacts.csv", "particles.pvd")
 
 
 def mpsfloe(*args, **kw):

@@ -12,7 +12,7 @@ command and `mpsfloe.run` make the few a run wants (process.py).
 """
 __version__ = "0.2.0"
 
-_API = ("load_case", "run", "read_bodies", "read_gauges", "read_loads", "read_modes", "read_summary")
+_API = ("load_case", "run", "read_bodies", "read_gauges", "read_loads", "read_contacts", "read_modes", "read_summary")
 __all__ = ["__version__", *_API]
 
 

@@ -9,10 +9,22 @@ import json
 from pathlib import Path
 
 
+def _toml(value) -> str:
+    """A Python value as a TOML value: numbers, strings, booleans, lists and dicts (inline
+    tables), so a whole `bodies` list can be given as Python."""
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    if isinstance(value, Path):
+        value = str(value)
+    return json.dumps(value)   # json's numbers, strings and true/false are TOML's
+
+
 def _overrides(overrides: dict | None, keys: dict) -> list[str]:
-    """--set strings of dotted keys and keyword keys (TOML values: json is TOML for these)."""
+    """--set strings of dotted keys and keyword keys."""
     items = {**(overrides or {}), **{k.replace("__", "."): v for k, v in keys.items()}}
-    return [f"{k}={json.dumps(v)}" for k, v in items.items()]
+    return [f"{k}={_toml(v)}" for k, v in items.items()]
 
 
 def load_case(case: str, overrides: dict | None = None, **keys):
@@ -65,6 +77,12 @@ def read_gauges(run_dir) -> "pandas.DataFrame":
 def read_loads(run_dir) -> "pandas.DataFrame":
     """loads.csv: the water's force and moment on every solid per sample."""
     return _frame(Path(run_dir) / "loads.csv")
+
+
+def read_contacts(run_dir) -> "pandas.DataFrame":
+    """contacts.csv: one row per contact event between a body and another body or a solid
+    (contacts.py)."""
+    return _frame(Path(run_dir) / "contacts.csv")
 
 
 def read_modes(run_dir) -> "pandas.DataFrame":

@@ -155,6 +155,7 @@ class RigidBodies(Component):
         self._impulse = np.zeros((self.count, 2))
         self._angular_impulse = np.zeros(self.count)
         self._impulse_time = 0.0
+        self.step_contacts: dict[tuple[int, int], np.ndarray] = {}   # the last contact resolution's
 
     @property
     def gone(self) -> np.ndarray:
@@ -275,8 +276,11 @@ class RigidBodies(Component):
         one step's tangential gain, g sin(theta) dt. All points are swept `iterations` times
         (projected Gauss-Seidel, _sweep), then the particles are placed on the new rigid state.
         Contacts are searched again on the moved bodies, up to `rounds` times, while some
-        point is still closer than 0.95 contact_m. Returns the contact points resolved."""
+        point is still closer than 0.95 contact_m. Returns the contact points resolved;
+        step_contacts then holds the impulse of every pair in touch (_log_impulse): (x, y,
+        normal) in N s per metre of width."""
         found = 0
+        self.step_contacts = {}
         self._push_left_m = np.full(self.count, contact_m)   # the positional correction left this step
         search_m = math.hypot(contact_m, self.spacing_m)   # a face's touching particle may sit between two
         for _ in range(rounds):   # the moved bodies may touch at new points: find them again
@@ -291,7 +295,8 @@ class RigidBodies(Component):
     def _contact_points(self, s, sel, near, contact_m):
         """The contact manifolds (resolve_contacts) of the body particles sel and their
         nearest obstacle particles near[sel]: a list of (A, B, q_A, q_B or None, the wall
-        particle's position, velocity and face normal or None), and the smallest gap."""
+        particle's position, velocity and face normal or None, its solid), and the smallest
+        gap."""
         if sel.size == 0:
             return [], math.inf
         j = near[sel]
@@ -320,7 +325,7 @@ class RigidBodies(Component):
                 A, B = int(a[k]), int(b[k])
                 contacts.append((A, B, s.offset_m[sel[k]], s.offset_m[j[k]] if B >= 0 else None,
                                  s.pos_m[j[k]].copy(), s.vel_m_s[j[k]].copy(),
-                                 normal[k].copy() if on_face[k] else None))
+                                 normal[k].copy() if on_face[k] else None, int(s.solid[j[k]])))
         return contacts, float(gap.min())
 
     def _sweep(self, contacts, contact_m, restitution, friction, slide_dt_s, iterations) -> int:
@@ -331,9 +336,10 @@ class RigidBodies(Component):
         inv_m, inv_i = self._inv_mass, self._inv_inertia
         normal_impulse = np.zeros(len(contacts))
         friction_impulse = np.zeros(len(contacts))
+        directions = np.zeros((len(contacts), 2))   # each point's last normal
         approach = {}   # each point's v_n0, the first time its normal is known
         for _ in range(iterations):
-            for k, (A, B, qa0, qb0, wall_pos, wall_vel, wall_n) in enumerate(contacts):
+            for k, (A, B, qa0, qb0, wall_pos, wall_vel, wall_n, _solid) in enumerate(contacts):
                 qa = rotation(self.angle_rad[A]) @ qa0
                 pa = self.centroid_m[A] + qa
                 if B >= 0:
@@ -367,6 +373,7 @@ class RigidBodies(Component):
                             / self._contact_mass(n, qa, qb, wa, ja, wb, jb), 0.0)
                 self._apply_impulse(A, B, (total - normal_impulse[k]) * n, qa, qb)
                 normal_impulse[k] = total
+                directions[k] = n
                 if friction > 0.0:
                     t = np.array([-n[1], n[0]])
                     vt = float(self._relative_velocity(A, B, qa, qb, wall_vel) @ t)
@@ -375,7 +382,23 @@ class RigidBodies(Component):
                                           -limit, limit))
                     self._apply_impulse(A, B, (total - friction_impulse[k]) * t, qa, qb, slide_dt_s)
                     friction_impulse[k] = total
+        for k, contact in enumerate(contacts):
+            n = directions[k]
+            self._log_impulse(contact[0], contact[1], contact[7],
+                              normal_impulse[k] * n + friction_impulse[k] * np.array([-n[1], n[0]]),
+                              normal_impulse[k])
         return len(contacts)
+
+    def _log_impulse(self, A: int, B: int, solid: int, impulse_N_s_per_m, normal_N_s_per_m: float) -> None:
+        """Add one point's impulse on body A (from body B, or from the wall of `solid` where
+        B < 0) to the step's contacts (step_contacts): keyed (lower body, obstacle), the
+        obstacle a body's index or -1 - the solid's, the impulse the one on the lower body."""
+        if B >= 0 and B < A:
+            A, B, impulse_N_s_per_m = B, A, -impulse_N_s_per_m
+        key = (A, B if B >= 0 else -1 - solid)
+        total = self.step_contacts.setdefault(key, np.zeros(3))
+        total[:2] += impulse_N_s_per_m
+        total[2] += normal_N_s_per_m
 
     def _relative_velocity(self, A, B, qa, qb, wall_vel, at_start: bool = False):
         """The velocity of body A's point at arm qa relative to B's at qb (or the wall's), now

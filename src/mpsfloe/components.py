@@ -7,10 +7,14 @@ in its loop. It calls, for every component, in this order:
 - `wall_acceleration(acc_m_s2)`: write the acceleration of the walls it moves into the
   row of its mover code (state.MOVER_*), for its dummies' pressure extrapolation (the
   PPE terms of a moving wall);
+- `after_step(s, t_s, dt_s)`: after the step, at its end time t_s (a log of what the
+  step did: the contact events);
 - `rebuild_due()`: True to ask for a rebuild of the particle set after this step;
 - `at_rebuild(s)`: at every rebuild, (keep mask or None, added Particles or None);
 - `sample(s, t_s)`: rows for its CSV series `series = (file stem, columns, schedule)`,
-  with schedule "bodies" (output.body_interval_s) or "gauges" (output.gauge_interval_s);
+  with schedule "bodies" (output.body_interval_s), "gauges" (output.gauge_interval_s) or
+  "loads" (output.body_interval_s, following the steps), and `final_rows(s, t_s)` the
+  rows it adds at the run's end;
 - `state()` / `restore(arrays, record)`: everything it needs to go on identically
   after a resume (arrays named "<name>.<field>", a JSON-able record);
 - `summary()`: its entry in summary.json (None for none).
@@ -34,6 +38,9 @@ class Component:
     def wall_acceleration(self, acc_m_s2: np.ndarray) -> None:
         pass
 
+    def after_step(self, s, t_s: float, dt_s: float) -> None:
+        pass
+
     def rebuild_due(self) -> bool:
         return False
 
@@ -41,6 +48,9 @@ class Component:
         return None, None
 
     def sample(self, s, t_s: float) -> list[dict]:
+        return []
+
+    def final_rows(self, s, t_s: float) -> list[dict]:
         return []
 
     def state(self) -> tuple[dict, dict]:

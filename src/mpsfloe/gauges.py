@@ -1,4 +1,4 @@
-"""Wave gauges and pressure probes, read from the particles.
+"""Wave gauges, pressure probes and pressure lines, read from the particles.
 
 At a gauge at x_g (spacing d, number-density radius r_e):
 
@@ -9,7 +9,8 @@ At a gauge at x_g (spacing d, number-density radius r_e):
 * discharge_m2_s: sum of u_x d over the fluid particles within |x - x_g| < d/2, the
   volume flux through the section per unit width;
 * pressure_Pa at (x_g, y_g): the kernel-weighted mean sum w p / sum w over the fluid,
-  wall and paddle particles within r_e, w(r) = r_e / r - 1; blank when none is near.
+  wall and paddle particles within r_e, w(r) = r_e / r - 1; blank when none is near;
+* a pressure line's points: the same at each point (pressure_lines.csv).
 """
 from __future__ import annotations
 
@@ -41,6 +42,49 @@ def point_pressure(s: Particles, point_m, re_m: float) -> float:
         return np.nan
     w = re_m / np.maximum(r[near], 1e-12 * re_m) - 1.0
     return float((w * s.pressure_Pa[near]).sum() / w.sum())
+
+
+def line_pressures(s: Particles, points_m: np.ndarray, re_m: float) -> np.ndarray:
+    """point_pressure at every point of points_m (M, 2), from the particles within re_m of
+    the points' bounding box."""
+    lo, hi = points_m.min(axis=0) - re_m, points_m.max(axis=0) + re_m
+    box = np.flatnonzero(np.all((s.pos_m >= lo) & (s.pos_m <= hi), axis=1) & has(s.kind, GRADIENT) & (s.body < 0))
+    r = np.hypot(s.pos_m[box, 0][None, :] - points_m[:, :1], s.pos_m[box, 1][None, :] - points_m[:, 1:])
+    w = np.where(r < re_m, re_m / np.maximum(r, 1e-12 * re_m) - 1.0, 0.0)
+    total = w.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(total > 0, (w @ s.pressure_Pa[box]) / total, np.nan)
+
+
+PRESSURE_LINE_COLUMNS = ("time_s", "line", "s_m", "x_m", "y_m", "pressure_Pa")
+
+
+class PressureLines(Component):
+    """The case's pressure lines (config.PressureLineCfg): pressure_lines.csv, one row per
+    point per sample, s_m the distance along the line from its start."""
+
+    name = "pressure_lines"
+    series = ("pressure_lines", PRESSURE_LINE_COLUMNS, "loads")
+
+    def __init__(self, lines, spacing_m: float, re_m: float):
+        self.names = [line.name for line in lines]
+        self.points_m, self.s_m = [], []
+        for line in lines:
+            a, b = np.asarray(line.start_m, float), np.asarray(line.end_m, float)
+            length = float(np.hypot(*(b - a)))
+            count = line.points or max(int(round(length / spacing_m)) + 1, 2)
+            t = np.linspace(0.0, 1.0, count)
+            self.points_m.append(a + t[:, None] * (b - a))
+            self.s_m.append(t * length)
+        self.re = re_m
+
+    def sample(self, s: Particles, time_s: float) -> list[dict]:
+        rows = []
+        for name, pts, along in zip(self.names, self.points_m, self.s_m):
+            for (x, y), sm, p in zip(pts, along, line_pressures(s, pts, self.re)):
+                rows.append({"time_s": time_s, "line": name, "s_m": float(sm), "x_m": float(x), "y_m": float(y),
+                             "pressure_Pa": float(p)})
+        return rows
 
 
 TARGET_GAUGE = "target"   # the gauge a run adds at wavemaker.target_x_m (wave_target.py)

@@ -139,6 +139,7 @@ class Samples(Observer):
         super().__init__(interval_s)
         self.name = f"samples.{schedule}"
         self.shapes_steps = shapes_steps
+        self.at_end = not shapes_steps   # a following schedule also samples the last step
         self.components = components
         self.out_dir = out_dir
         self.files: dict[str, CsvSeries] = {}
@@ -159,6 +160,8 @@ class Samples(Observer):
     def write(self, sim) -> None:
         for c in self.components:
             rows = c.sample(sim.particles, sim.time_s)
+            if sim.at_end():
+                rows = rows + c.final_rows(sim.particles, sim.time_s)
             if c.series[0] in self.files:
                 self.files[c.series[0]].append(rows)
 

@@ -9,6 +9,10 @@
 * animation.mp4 (ffmpeg from imageio-ffmpeg; animation.gif if that is missing);
 * passage_K.png: each floe's passage at the structure (its rotation, three snapshots);
 * loads.png: the water's force on every solid against time (loads.csv, loads.py);
+* pressure_line_<name>.png: each pressure line's pressure along it against time
+  (pressure_lines.csv, gauges.py);
+* contacts.png: the contact events, each at its peak force over its duration (contacts.csv,
+  contacts.py);
 * gauges.png: the surface elevation at every gauge against time (gauges.csv);
 * modes.csv (mpsfloe.analysis) and report.html, which gathers all of it.
 """
@@ -148,7 +152,7 @@ def _series_table(path: Path) -> dict | None:
     if not path.exists():
         return None
     table = read_csv(path)
-    return table if len(table["time_s"]) else None
+    return table or None   # no rows: no columns
 
 
 def plot_gauges(run_dir: Path, path: Path, title: str) -> bool:
@@ -192,6 +196,70 @@ def plot_loads(run_dir: Path, path: Path, title: str) -> bool:
     for ax in axes:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8, ncol=3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def plot_pressure_lines(run_dir: Path, out_dir: Path, title: str) -> list[Path]:
+    """pressure_line_<name>.png: each pressure line's pressure over time (x) and along the
+    line (y, from its start), pressure_lines.csv; none without pressure lines."""
+    table = _series_table(run_dir / "pressure_lines.csv")
+    if table is None:
+        return []
+    plt = _plt()
+    paths = []
+    for name in dict.fromkeys(table["line"]):
+        sel = table["line"] == name
+        times, along = np.unique(table["time_s"][sel]), np.unique(table["s_m"][sel])
+        if len(times) < 2:
+            continue
+        grid = np.full((len(along), len(times)), np.nan)
+        grid[np.searchsorted(along, table["s_m"][sel]), np.searchsorted(times, table["time_s"][sel])] = \
+            table["pressure_Pa"][sel]
+        fig, ax = plt.subplots(figsize=(8, 3.5))
+        mesh = ax.pcolormesh(times, along, grid, shading="nearest", cmap="viridis")
+        fig.colorbar(mesh, ax=ax, label="p (Pa)")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel(f"distance along '{name}' (m)")
+        ax.set_title(f"{title}: pressure along '{name}'")
+        fig.tight_layout()
+        path = out_dir / f"pressure_line_{name}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def plot_contacts(run_dir: Path, path: Path, title: str) -> bool:
+    """contacts.png: every contact event (contacts.csv) as a bar over its duration at the
+    height of its peak force, one colour per body and one marker per obstacle; False if the
+    run logged none."""
+    table = _series_table(run_dir / "contacts.csv")
+    if table is None:
+        return False
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    bodies = list(dict.fromkeys(table["body"]))
+    obstacles = list(dict.fromkeys(table["obstacle"]))
+    markers = "os^vD<>p*h"
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    shown = set()
+    for k in range(len(table["start_s"])):
+        b, o = bodies.index(table["body"][k]), obstacles.index(table["obstacle"][k])
+        colour, peak = colours[b % len(colours)], table["peak_force_N_per_m"][k]
+        ax.plot([table["start_s"][k], table["end_s"][k]], [peak, peak], color=colour, lw=2, alpha=0.6)
+        label = f"{table['body'][k]} - {table['obstacle'][k]}"
+        ax.plot(table["peak_time_s"][k], peak, markers[o % len(markers)], color=colour, ms=5,
+                label=None if label in shown else label)
+        shown.add(label)
+    ax.set_yscale("log")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("peak contact force (N/m)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -461,6 +529,11 @@ def write_html(run_dir: Path, case: dict, summary: dict, results: list[FloeResul
         if peak.get("peak_time_s") is not None:
             params.append((f"largest load on '{solid}'", f"{peak['peak_N_per_m']:.1f} N/m "
                            f"({peak['peak_fx_N_per_m']:+.1f}, {peak['peak_fy_N_per_m']:+.1f}) at {peak['peak_time_s']:.2f} s"))
+    largest = (summary.get("contacts") or {}).get("largest")
+    if largest is not None:
+        params.append(("largest contact force", f"{largest['peak_force_N_per_m']:.1f} N/m, "
+                       f"{largest['body']} on {largest['obstacle']} at {largest['peak_time_s']:.3f} s "
+                       f"({summary['contacts']['events']} contact events)"))
     if summary.get("bodies_left"):
         params.append(("left the domain", "; ".join(
             f"{b['name']} at {b['time_s']:.3f} s, from ({b['x_m']:.2f}, {b['y_m']:.2f}) m" for b in summary["bodies_left"])))
@@ -477,6 +550,8 @@ def write_html(run_dir: Path, case: dict, summary: dict, results: list[FloeResul
     if animation is not None:
         video = (f'<video src="{animation.name}" controls loop style="max-width:100%"></video>'
                  if animation.suffix == ".mp4" else f'<img src="{animation.name}" style="max-width:100%">')
+    pressure_lines = (f'<h2>Pressure lines</h2>{imgs("pressure_lines")}<p>Data: '
+                      '<a href="pressure_lines.csv">pressure_lines.csv</a>.</p>') if images.get("pressure_lines") else ""
     text = f"""<!DOCTYPE html>
 <html><head><meta charset="utf-8"><title>mpsfloe report: {html.escape(case['case']['name'])}</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto}} table{{border-collapse:collapse}}
@@ -503,6 +578,10 @@ without going under it. Data: <a href="modes.csv">modes.csv</a>, <a href="bodies
 <h2>Loads on the structures</h2>{imgs('loads') or '<p>No loads recorded.</p>'}
 <p>Per unit width, from the water's pressure on each solid's faces (<a href="loads.csv">loads.csv</a>;
 docs/usage.md).</p>
+{pressure_lines}
+<h2>Contacts</h2>{imgs('contacts') or '<p>No body touched another body or a solid.</p>'}
+<p>Each contact event of the rigid body contact, its bar over its duration at its peak force
+(<a href="contacts.csv">contacts.csv</a>: its impulse and peak force; docs/usage.md).</p>
 <h2>Snapshots</h2>{imgs('frames')}
 <h2>Animation</h2>{video}
 </body></html>
@@ -530,6 +609,11 @@ def make_report(run_dir: Path, animation: bool = True) -> dict:
         images["trajectories"] = [run_dir / "trajectories.png"]
     if plot_loads(run_dir, run_dir / "loads.png", f"{name}: loads on the solids"):
         images["loads"] = [run_dir / "loads.png"]
+    lines = plot_pressure_lines(run_dir, run_dir, name)
+    if lines:
+        images["pressure_lines"] = lines
+    if plot_contacts(run_dir, run_dir / "contacts.png", f"{name}: contact events"):
+        images["contacts"] = [run_dir / "contacts.png"]
     if plot_gauges(run_dir, run_dir / "gauges.png", name):
         images["gauges"] = [run_dir / "gauges.png"]
     report_cfg = case.get("report") or {}

@@ -28,8 +28,9 @@ from mpsfloe.bodies import RigidBodies, place_bodies
 from mpsfloe.boundaries import DampingZones, Sinks, place_boundaries
 from mpsfloe.checkpoint import Checkpointer
 from mpsfloe.config import Case
+from mpsfloe.contacts import ContactLog, obstacle_names
 from mpsfloe.errors import RunError, RunInterrupted
-from mpsfloe.gauges import Gauges, target_gauge
+from mpsfloe.gauges import Gauges, PressureLines, target_gauge
 from mpsfloe.geometry import Geometry, build_geometry
 from mpsfloe.kernels.motion import max_speed_m_s
 from mpsfloe.kernels.neighbors import NeighborList
@@ -96,8 +97,14 @@ class Simulation:
         self.components = [c for c in (self.paddle, self.inflow, self.sinks, damping) if c is not None]
         if self.gauges.count:
             self.components.append(self.gauges)
+        self.contacts = None
         if self.bodies.count:
             self.components.append(self.bodies)
+            if self.model.body_contact:
+                self.contacts = ContactLog(self.bodies, obstacle_names(case, self.paddle, self.inflow))
+                self.components.append(self.contacts)
+        if case.pressure_lines:
+            self.components.append(PressureLines(case.pressure_lines, case.particles.spacing_m, self.model.re_nd_m))
         self.loads = Loads(case, self.geometry, self.model.gravity_m_s2) if case.solids else None
         if self.loads is not None:
             self.components.append(self.loads)
@@ -213,6 +220,8 @@ class Simulation:
         self.time_s += dt
         self.steps += 1
         self.dts.append(dt)
+        for c in self.components:
+            c.after_step(self.particles, self.time_s, dt)
         self.ppe_iterations.append(info.ppe_iterations)
         self.check_state()
         self.rebuilt = (self.steps % self.case.output.sort_interval_steps == 0
@@ -414,6 +423,7 @@ class Simulation:
             "inflow": self.inflow.summary() if self.inflow is not None else None,
             "paddle": self.paddle.summary() if self.paddle is not None else None,
             "loads": self.loads.summary() if self.loads is not None else None,
+            "contacts": self.contacts.summary() if self.contacts is not None else None,
             "threads": ({"final": self.threads.threads, "fixed": self.threads.fixed, "changes": self.threads.changes}
                         if self.threads is not None else None),
             "kind_codes": {str(k): v for k, v in KIND_NAMES.items()},

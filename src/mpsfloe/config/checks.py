@@ -47,7 +47,7 @@ def body_outline_points(b: BodyCfg) -> list[list[float]]:
 
 
 def placement_problem(case: Case) -> str | None:
-    """Water, bodies, sinks, gauges and the wavemaker inside the domain; solids inside
+    """Water, bodies, sinks, gauges, pressure lines and the wavemaker inside the domain; solids inside
     it and its wall margin (a tank's own walls lie outside its inner box)."""
     d = case.domain
     for k, r in enumerate(case.fluid_regions):
@@ -74,6 +74,12 @@ def placement_problem(case: Case) -> str | None:
     for k, g in enumerate(case.gauges):
         if not d.x_min_m <= g.x_m <= d.x_max_m or (g.y_m is not None and not d.y_min_m <= g.y_m <= d.y_max_m):
             return f"gauges.{k} ({g.name or 'gauge'}) lies outside the domain"
+    for k, line in enumerate(case.pressure_lines):
+        for x, y in (line.start_m, line.end_m):
+            if _outside((x, x, y, y), d):
+                return f"pressure_lines.{k} ({line.name}) reaches outside the domain"
+        if line.start_m == line.end_m:
+            return f"pressure_lines.{k} ({line.name}): start_m and end_m are the same point"
     w = case.wavemaker
     if w is not None:
         if not d.x_min_m < w.x_m < d.x_max_m:

@@ -531,6 +531,17 @@ class GaugeCfg(Strict):
     y_m: Finite | None = None
 
 
+class PressureLineCfg(Strict):
+    """The pressure along a straight line from start_m to end_m (a plate's underside, a wall's
+    face), at `points` points evenly spaced on it, ends included (0: one a spacing), sampled
+    as the loads are (output.body_interval_s): pressure_lines.csv and a space-time picture in
+    the report. Each point's pressure is a pressure probe's (gauges.point_pressure)."""
+    name: StrictStr
+    start_m: Point
+    end_m: Point
+    points: Annotated[int, Field(strict=True, ge=0)] = 0
+
+
 class FluidRectangle(Rectangle):
     """A rectangle of water; velocity_m_s is its initial velocity."""
     velocity_m_s: Point = (0.0, 0.0)
@@ -565,6 +576,7 @@ class Case(Strict):
     sinks: list[Region] = []
     damping_zones: list[DampingZoneCfg] = []
     gauges: list[GaugeCfg] = []
+    pressure_lines: list[PressureLineCfg] = []
     checkpoint: CheckpointCfg = CheckpointCfg()
     watchdog: WatchdogCfg = WatchdogCfg()
     analysis: AnalysisCfg = AnalysisCfg()
