@@ -25,7 +25,7 @@ def test_rows_are_every_pair_within_the_radius_at_any_cell_size():
     np.fill_diagonal(r, np.inf)
     for reach in (1, 2, 3):
         nl = NeighborList((-d, -d), (0.17, 0.17), 3.7 * d, 0.6 * d, near_radius_m=2.1 * d, reach=reach)
-        order = np.argsort(nl.cells(pos), kind="stable")   # the re-sort: ascending within a cell row
+        order = np.argsort(nl.cells(pos), kind="stable")   # the re-sort's order
         for p in (pos, pos[order]):
             rp = r if p is pos else r[np.ix_(order, order)]
             nl.build(p)

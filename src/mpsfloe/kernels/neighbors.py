@@ -154,12 +154,14 @@ def max_displacement(pos_m, pos_ref_m):
 class NeighborList:
     """Verlet list over a fixed grid of square cells.
 
-    The particles are binned in cells of a `reach`-th of the list radius and each scans
-    the (2 reach + 1)^2 cells around its own: at reach 2 that is 6.25 r^2 of candidates
-    against 9 r^2 for cells of the radius (the circle itself is pi r^2), so a build
-    computes a third fewer distances. The particles' re-sort follows the same cells
-    (`cells`), so each row of cells holds ascending indices and the rows come out of the
-    scan nearly sorted.
+    The search bins the particles in cells of a `reach`-th of the list radius and scans
+    the (2 reach + 1)^2 cells around each particle's own: at reach 2 that is 6.25 r^2 of
+    candidates against 9 r^2 for cells of the radius (the circle itself is pi r^2), so a
+    build computes a third fewer distances, and the rows are the same. The particles'
+    re-sort (`cells`) stays on cells of the list radius: the particle order, and with it
+    every sum's order, is the one the results were validated with (sorted on the search's
+    finer cells a run differs at round-off, which a coarse wave run amplifies to a few per
+    cent of a crest).
 
     near_radius_m: the kernels of the shorter radius (number density, the gradient, the
     collision; re_nd = 2.1 d against the Laplacian's 3.1 d) read `near`, the pairs closer
@@ -175,22 +177,24 @@ class NeighborList:
             else float(near_radius_m + skin_m)
         self.near = Rows(np.zeros(1, np.int64), np.zeros(0, np.int32))
         self.origin_m = np.asarray(origin_m, dtype=np.float64)
+        self.ncx = max(int(np.ceil(extent_m[0] / radius_m)), 1)
+        self.ncy = max(int(np.ceil(extent_m[1] / radius_m)), 1)
         self.reach = int(reach)
-        self.cell_m = self.radius_m / self.reach
-        self.ncx = max(int(np.ceil(extent_m[0] / self.cell_m)), 1)
-        self.ncy = max(int(np.ceil(extent_m[1] / self.cell_m)), 1)
+        self.search_cell_m = self.radius_m / self.reach
+        self.search_ncx = max(int(np.ceil(extent_m[0] / self.search_cell_m)), 1)
+        self.search_ncy = max(int(np.ceil(extent_m[1] / self.search_cell_m)), 1)
         self.ptr = np.zeros(1, np.int64)
         self.idx = np.zeros(0, np.int32)   # 32 bits: every kernel streams it
         self.pos_at_build_m = np.zeros((0, 2))
         self.builds = 0
 
     def cells(self, pos_m):
-        """Each particle's linear cell index (the search's and the re-sort's)."""
-        return cell_index(pos_m, self.origin_m, self.cell_m, self.ncx, self.ncy)
+        """Each particle's cell of the list radius (the re-sort's order)."""
+        return cell_index(pos_m, self.origin_m, self.radius_m, self.ncx, self.ncy)
 
     def build(self, pos_m) -> None:
-        ncx, ncy = self.ncx, self.ncy
-        cell = self.cells(pos_m)
+        ncx, ncy = self.search_ncx, self.search_ncy
+        cell = cell_index(pos_m, self.origin_m, self.search_cell_m, ncx, ncy)
         start, order = bin_particles(cell, ncx * ncy)
         with_near = self.near_list_radius_m is not None
         r2_near = self.near_list_radius_m ** 2 if with_near else 0.0
