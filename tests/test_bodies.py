@@ -248,6 +248,10 @@ def _dry_case(bodies: str):
 
 
 def test_two_floes_collide_as_rigid_bodies():
+    """Two dry floes meeting at 1 m/s in a run (standard scheme, no gravity): momentum kept,
+    no interpenetration, and they part at least at e times their approach (the contact's
+    restitution) and at most at the approach itself (an elastic collision): the pressure the
+    PPE gives the touching particles may only push them apart a little more."""
     case = _dry_case('bodies=[{name="a", length_m=0.10, thickness_m=0.04, center_m=[0.2, 0.3],'
                      ' specific_gravity=0.91, velocity_m_s=[0.5, 0.0]},'
                      ' {name="b", length_m=0.10, thickness_m=0.04, center_m=[0.4, 0.3],'
@@ -260,13 +264,13 @@ def test_two_floes_collide_as_rigid_bodies():
     v = sim.bodies.velocity_m_s
     assert abs(v[:, 0].sum()) < 1e-9 and abs(v[:, 1]).max() < 1e-9     # momentum conserved
     e = case.body_model.contact_restitution
-    # they part at e times the approach speed; the pressure of the touching particles (the
-    # bodies are in the PPE) pushes a little more while they touch
-    assert e * 1.0 * 0.95 < v[1, 0] - v[0, 0] < e * 1.0 * 1.25
+    assert e * 1.0 * (1 - 1e-3) < v[1, 0] - v[0, 0] <= 1.0
     assert closest > 0.9
 
 
 def test_floe_bounces_off_a_wall():
+    """A dry floe thrown at a wall at 0.5 m/s rebounds at least at e times that and at most at
+    that (elastic), and stays out of the wall."""
     case = _dry_case('bodies=[{name="a", length_m=0.10, thickness_m=0.04, center_m=[0.15, 0.3],'
                      ' specific_gravity=0.91, velocity_m_s=[-0.5, 0.0]}]')
     sim = Simulation(case)
@@ -275,7 +279,7 @@ def test_floe_bounces_off_a_wall():
         sim.step()
         closest = min(closest, _min_gaps(sim)[1])
     e = case.body_model.contact_restitution
-    assert 0.5 * e * 0.95 < sim.bodies.velocity_m_s[0, 0] < 0.5 * e * 1.25
+    assert 0.5 * e * (1 - 1e-3) < sim.bodies.velocity_m_s[0, 0] <= 0.5
     assert closest > 0.9 and sim.bodies.centroid_m[0, 0] > 0.05
 
 

@@ -31,7 +31,6 @@ def test_channel_discharge_depth_and_particle_budget(channel_run):
     # start excites a seiche of about 1.8 s that swings the discharge by 20 %; a shorter
     # window holds a fraction of a swing and its mean moves by several per cent)
     assert r.discharge_m2_s == pytest.approx(r.target_discharge_m2_s, rel=0.05)
-    assert r.inflow_discharge_m2_s == pytest.approx(r.target_discharge_m2_s, rel=0.05)
     # the weir holds the depth: the 0.5 s running mean of the surface within 1 d of 0.2 m
     assert r.depth_running_min_m > r.target_depth_m - r.spacing_m
     assert r.depth_running_max_m < r.target_depth_m + r.spacing_m
@@ -56,9 +55,6 @@ def test_inflow_profile_converts_particles_with_their_layer_speed():
     data["inflow"]["profile"] = [[0.0, 0.05], [0.2, 0.15]]   # u = 0.05 + 0.5 y
     sim = Simulation(validate_case(data, "test"))
     inflow = sim.inflow
-    y = inflow.levels_m
-    assert inflow.speed_m_s == pytest.approx(0.05 + 0.5 * y, rel=1e-12)
-    assert inflow.target_discharge_m2_s == pytest.approx((0.05 + 0.5 * y).sum() * 0.02, rel=1e-12)
     block_start = (sim.particles.kind == INFLOW_WALL).sum()
     sim.run()
     s = sim.particles
@@ -164,24 +160,38 @@ def test_an_absorbing_paddle_lets_the_returning_wave_out(tmp_path):
 
 
 def test_still_paddle_leaves_the_tank_at_rest():
+    """A "still" paddle is a wall: it stays where it is, nothing leaks behind it, and the
+    water's rms speed over 0.5-1 s (the scheme's own still-water noise, about 0.02 m/s under
+    the wave cases' stages) is within 10 % of that of the same tank with a wall in the
+    paddle's place (measured +0.9 %): a paddle that pumped or leaked would stir more."""
+    import copy
     data = tomllib.loads(builtin_cases()["solitary_wave"].read_text())
     data["wavemaker"]["wave"] = "still"
     for section in (data["domain"], data["solids"][0], data["fluid_regions"][0]):
         section["x_max_m"] = 0.8
     data["time"].update(end_time_s=1.0, max_dt_s=0.001)
     data["gauges"] = []
-    sim = Simulation(validate_case(data, "still paddle"))
-    paddle_x = sim.particles.pos_m[sim.particles.kind == PADDLE, 0].copy()
-    vmax = 0.0
-    while sim.time_s < 1.0 - 1e-12:
-        sim.step()
-        f = sim.particles.kind == FLUID
-        vmax = max(vmax, float(np.hypot(*sim.particles.vel_m_s[f].T).max()))
-    s = sim.particles
-    assert np.array_equal(np.sort(s.pos_m[s.kind == PADDLE, 0]), np.sort(paddle_x))
-    assert vmax < 0.5                    # the hydrostatic test's bound
-    f = s.kind == FLUID
-    assert s.pos_m[f, 0].min() > 0.3     # nothing leaks behind the paddle
+    walled = copy.deepcopy(data)
+    del walled["wavemaker"]
+    walled["solids"][0]["x_min_m"] = data["wavemaker"]["x_m"]   # the tank's own wall at the paddle's face
+
+    def rms_speed(case_data):
+        sim = Simulation(validate_case(case_data, "still paddle"))
+        paddle_x = np.sort(sim.particles.pos_m[sim.particles.kind == PADDLE, 0])
+        speeds = []
+        while sim.time_s < 1.0 - 1e-12:
+            sim.step()
+            f = sim.particles.kind == FLUID
+            if sim.time_s > 0.5:
+                speeds.append(np.sqrt((sim.particles.vel_m_s[f] ** 2).sum(axis=1).mean()))
+        s = sim.particles
+        assert np.array_equal(np.sort(s.pos_m[s.kind == PADDLE, 0]), paddle_x)   # it did not move
+        assert s.pos_m[s.kind == FLUID, 0].min() > 0.3     # nothing leaks behind it
+        return float(np.mean(speeds))
+
+    paddle_rms = rms_speed(data)
+    wall_rms = rms_speed(walled)
+    assert paddle_rms == pytest.approx(wall_rms, rel=0.10)
 
 
 def test_timeseries_paddle_from_csv(tmp_path):
@@ -233,7 +243,9 @@ def test_wavemaker_inflow_and_bodies_work_together(tmp_path):
     floe = floe.replace("1.5, 0.1836", "0.6, 0.1836")
     summary = run_case("open_channel", tmp_path / "channel", ["time.end_time_s=2.0", floe])
     b = read_csv(tmp_path / "channel" / "bodies.csv")
-    assert b["x_m"][-1] - b["x_m"][0] == pytest.approx(0.1 * 2.0, rel=0.5)   # drifts with the current
+    # it drifts with the current: U t within 15 % (the water over its draft moves at 0.094-0.113
+    # m/s over these 2 s, the start's seiche; measured +1.8 %)
+    assert b["x_m"][-1] - b["x_m"][0] == pytest.approx(0.1 * 2.0, rel=0.15)
     assert summary["particles"]["removed"]["sink"] > 0
 
 

@@ -38,6 +38,34 @@ def tank():
     return _system("hydrostatic", ["particles.spacing_m=0.025"])
 
 
+def test_the_default_schemes_system_as_the_step_builds_it():
+    """The PPE the step itself assembles (step.free_surface and step.pressure_system) under
+    the default scheme (refined: space potential particles, no flagged surface rows, the
+    mixed source, the dummies' hydrostatic extrapolation) for the tank at rest at d = 2.5 cm:
+    symmetric to round-off and positive definite, and every row sums to the compressibility
+    term kappa / dt^2 plus its space potential particle's coefficient a_s / rho_i (zero
+    where the neighbourhood is full): a dummy's coupling cancels in its extrapolation, so it
+    adds nothing to the diagonal, and only the virtual neighbour at p = 0 does."""
+    from mpsfloe.step import free_surface, pressure_system
+    case, _ = load_case("hydrostatic", ["particles.spacing_m=0.025"])
+    assert case.mps.scheme == "refined"
+    sim = Simulation(case)
+    s, nl, m = sim.particles, sim.nlist, sim.model
+    role = roles(s.kind)
+    surface, virtual = free_surface(s, role, sim.scheme, m, nl)
+    assert virtual is not None and not surface.any() and (virtual.laplacian_a > 0).sum() > 20
+    dt = 1e-3
+    ppe = pressure_system(s, role, surface, virtual, sim.scheme, m, nl, dt)
+    A = ppe.A
+    assert abs(A - A.T).max() <= 1e-12 * abs(A).max()
+    assert np.linalg.eigvalsh(A.toarray()).min() > 0
+    solved = np.flatnonzero(ppe.unknown >= 0)
+    kappa = sim.scheme.laplacian.compressibility_1_Pa / (m.position_weight * dt ** 2)
+    expected = kappa + virtual.laplacian_a[solved] / s.density_kg_m3[solved]
+    row_sums = np.asarray(A.sum(axis=1)).ravel()
+    assert row_sums == pytest.approx(expected, rel=1e-9, abs=1e-9 * A.diagonal().max())
+
+
 def test_ppe_is_symmetric_positive_definite(tank):
     _, _, ppe = tank
     A = ppe.A

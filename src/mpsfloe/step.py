@@ -56,6 +56,29 @@ class StepInfo:
     surface_count: int
 
 
+def free_surface(s: Particles, role, scheme: Scheme, model: Model, nlist: NeighborList):
+    """Step 3: the number density n* at r* (eq. 5, into s.number_density) and the scheme's
+    free surface: (the particles held at p = 0, the space potential particles or None)."""
+    s.number_density = number_density(s.pos_m, nlist.near.ptr, nlist.near.idx, model.re_nd_m)
+    surface = scheme.surface.detect(s, role, nlist)
+    return surface, scheme.surface.virtual_particles(s, role, nlist, scheme.laplacian)
+
+
+def pressure_system(s: Particles, role, surface, virtual, scheme: Scheme, model: Model, nlist: NeighborList,
+                    dt_s: float, smoother_radius_m: float = np.inf, wall_acc_m_s2: np.ndarray | None = None):
+    """Step 4's system (eq. 3): the scheme's source, the space potential particles' source at
+    the deficient ones, and the PPE assembled over the neighbour list (pressure.assemble_ppe)."""
+    lap = scheme.laplacian
+    source = scheme.source.rhs(s, role, nlist, dt_s)
+    if virtual is not None:
+        source[virtual.deficient] = scheme.surface.deficient_source(s, role, nlist, dt_s, source)[virtual.deficient]
+    return assemble_ppe(s, role, surface, source, nlist.ptr, nlist.idx, lap.re_m, lap.code, lap.scale,
+                        lap.compressibility_1_Pa / (model.position_weight * dt_s ** 2), model.fluid_density_kg_m3,
+                        model.gravity_m_s2, np.zeros((3, 2)) if wall_acc_m_s2 is None else wall_acc_m_s2,
+                        lap.hydrostatic, model.spacing_m, None if virtual is None else virtual.laplacian_a,
+                        smoother_radius_m)
+
+
 def advance(s: Particles, scheme: Scheme, model: Model, nlist: NeighborList,
             solver: PressureSolver, dt_s: float, timer: PhaseTimer, bodies=None,
             wall_acc_m_s2: np.ndarray | None = None) -> StepInfo:
@@ -83,27 +106,18 @@ def advance(s: Particles, scheme: Scheme, model: Model, nlist: NeighborList,
 
     # 3. number density and free surface at r*
     nlist.ensure(s.pos_m)
-    s.number_density = number_density(s.pos_m, nlist.near.ptr, nlist.near.idx, model.re_nd_m)
-    lap = scheme.laplacian
-    surface = scheme.surface.detect(s, role, nlist)
-    virtual = scheme.surface.virtual_particles(s, role, nlist, lap)   # None, or the SPPs
+    surface, virtual = free_surface(s, role, scheme, model, nlist)
     timer.lap("kernels")
 
     # 4. pressure Poisson equation
-    source = scheme.source.rhs(s, role, nlist, dt_s)
-    if virtual is not None:
-        source[virtual.deficient] = scheme.surface.deficient_source(s, role, nlist, dt_s, source)[virtual.deficient]
-    ppe = assemble_ppe(s, role, surface, source, nlist.ptr, nlist.idx, lap.re_m, lap.code, lap.scale,
-                       lap.compressibility_1_Pa / (model.position_weight * dt_s ** 2), model.fluid_density_kg_m3,
-                       model.gravity_m_s2, np.zeros((3, 2)) if wall_acc_m_s2 is None else wall_acc_m_s2,
-                       lap.hydrostatic, model.spacing_m, None if virtual is None else virtual.laplacian_a,
-                       solver.smoother_radius_m)
+    ppe = pressure_system(s, role, surface, virtual, scheme, model, nlist, dt_s, solver.smoother_radius_m,
+                          wall_acc_m_s2)
     solved = ppe.unknown >= 0
     timer.lap("assembly")
     result = solver.solve(ppe.matrix, ppe.b, s.pressure_Pa[solved], ppe.smoother)
     s.pressure_Pa = np.zeros(s.count)
     s.pressure_Pa[solved] = result.pressure
-    if lap.clamp_negative:
+    if scheme.laplacian.clamp_negative:
         np.maximum(s.pressure_Pa, 0.0, out=s.pressure_Pa)
     timer.lap("solve")
 
