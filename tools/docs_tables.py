@@ -520,6 +520,23 @@ def onset_table(res: dict, name: str = "floe_at_plate") -> str:
     return "\n".join(lines) + "\n"
 
 
+# the seed paper's result on the onset map: its row of six floes all go under at 0.1 m/s
+# (docs/seed_paper.md); the map's case is one floe, so the star is the paper's row, not its case
+PAPER_POINTS = {"floe_at_plate": [(0.1, 1.0, "the paper: its row of six floes all under (channel_current)")]}
+
+
+def onset_figure(name: str = "floe_at_plate") -> Path | None:
+    """docs/img/onset/NAME_map.png: the sweep's regime curve (ensemble.pictures) from its kept
+    ensemble.json, with the paper's point (PAPER_POINTS) on it."""
+    path = ONSET / f"{name}.json"
+    if not path.exists():
+        return None
+    from mpsfloe.ensemble.pictures import plot_regime_map
+    out = ONSET / f"{name}_map.png"
+    plot_regime_map(json.loads(path.read_text()), out, f"{name}: does the floe go under?", PAPER_POINTS.get(name))
+    return out
+
+
 TARGETS = {"status": (ROOT / "README.md", readme_status),
            "onset": (ROOT / "docs" / "results.md", onset_table),
            "validation": (ROOT / "docs" / "validation.md", readme_validation),
@@ -567,7 +584,9 @@ def main(argv=None) -> int:
               + ": run 'make docs'", file=sys.stderr)
         return 1
     if not args.check:
-        print("updated " + (", ".join(_name(p) for p in stale) or "nothing"))
+        figure = onset_figure()
+        print("updated " + (", ".join(_name(p) for p in stale) or "nothing")
+              + (f"; drew {_name(figure)}" if figure else ""))
     return 0
 
 

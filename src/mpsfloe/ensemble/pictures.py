@@ -95,10 +95,11 @@ def plot_angles(records: list[dict], path: Path, title: str) -> None:
     plt.close(fig)
 
 
-def plot_regime_map(summary: dict, path: Path, title: str) -> bool:
+def plot_regime_map(summary: dict, path: Path, title: str, reference: list | None = None) -> bool:
     """The probability that a floe goes under (over all floes and members) at every grid
     point, with the most likely mode written in each cell: a map over two varied keys, a
-    curve over one. False (nothing drawn) for more keys or none."""
+    curve over one, on which `reference` points (value, probability, label), a published
+    result, are drawn as stars. False (nothing drawn) for more keys or none."""
     keys = list(summary["vary"])
     if not 1 <= len(keys) <= 2:
         return False
@@ -123,6 +124,10 @@ def plot_regime_map(summary: dict, path: Path, title: str) -> bool:
                     fmt="o-", capsize=3, label="95 % Wilson interval")
         for x, pt in zip(xs, points):
             ax.annotate(likely(pt), (x, p_under(pt)), fontsize=7, xytext=(3, 5), textcoords="offset points")
+        for x, p, label in reference or []:
+            ax.plot(x, p, "*", color="tab:red", ms=13, label=label)
+        if reference:
+            ax.legend(fontsize=7, loc="center right")
         if not numeric:
             ax.set_xticks(xs, [str(v) for v in values])
         ax.set_xlabel(keys[0])
