@@ -539,6 +539,7 @@ def onset_figure(name: str = "floe_at_plate") -> Path | None:
 
 TARGETS = {"status": (ROOT / "README.md", readme_status),
            "onset": (ROOT / "docs" / "results.md", onset_table),
+           "onset_no_sps": (ROOT / "docs" / "results.md", lambda res: onset_table(res, "floe_at_plate_no_sps")),
            "validation": (ROOT / "docs" / "validation.md", readme_validation),
            "measured": (ROOT / "docs" / "validation.md", validation_measured),
            "still_water": (ROOT / "docs" / "validation.md", still_water_table),
