@@ -299,3 +299,17 @@ def test_import_mpsfloe_sets_nothing_process_wide():
     code = ("import os; import mpsfloe.command; print(os.environ['GOMP_SPINCOUNT'], os.environ['OPENBLAS_NUM_THREADS'])")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert r.stdout.split() == ["30000", "1"], r.stderr
+
+
+def test_the_waves_preset_is_the_refined_one_with_the_corrected_pair_form():
+    """mps.scheme = "waves" (the wave cases' preset): every option of "refined" but the split
+    gradient's pair matrix ("corrected") and its cap (two spacings, in place of 2 cm); a cap
+    the case gives in either unit replaces the preset's, and the five wave cases name it."""
+    refined, waves = load_case("hydrostatic")[0].mps, load_case("hydrostatic", ['mps.scheme="waves"'])[0].mps
+    differ = {k for k in type(refined).model_fields if getattr(refined, k) != getattr(waves, k)}
+    assert differ == {"scheme", "split_pair_matrix", "split_head_d", "split_head_m"}
+    assert (waves.split_pair_matrix, waves.split_head_d, waves.split_head_m) == ("corrected", 2.0, None)
+    own = load_case("hydrostatic", ['mps.scheme="waves"', "mps.split_head_m=0.01"])[0].mps
+    assert (own.split_head_m, own.split_head_d) == (0.01, None)
+    for name in ("tank_spilling", "tank_plunging", "solitary_wave", "wave_flume", "pier_driftwood"):
+        assert load_case(name)[0].mps.scheme == "waves", name

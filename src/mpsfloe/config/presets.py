@@ -28,3 +28,10 @@ PRESETS = {
                 "space_potential_source": "divergence", "space_potential_pressure": "extrapolated",
                 "space_potential_divergence_limit_1_s": 3.0, "space_potential_blend": (0.95, 0.99)},
 }
+# the seed's wave cases and the flume: the refined stages with the split gradient's pair form
+# normalised by the pair's mean corrective matrix and its cap at two spacings, which keep a
+# wave undamped where the plain form's strain force damped it (the sloshing mode's decay
+# 0.28 -> 0.060 /s), at the price of louder still water (0.0095 m/s rms from the square
+# start; docs/validation.md, "The pair form's matrix" and "The wave cases' cap"). Its cases
+# start on the square lattice (`particles.arrangement = "square"`).
+PRESETS["waves"] = {**PRESETS["refined"], "split_pair_matrix": "corrected", "split_head_d": 2.0}

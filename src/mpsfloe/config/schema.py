@@ -90,8 +90,9 @@ class FluidCfg(Strict):
 class MPSCfg(Strict):
     """Model choices. collision, surface, source_term, laplacian and gradient name stages
     of the scheme (scheme.py: STAGES lists the names each accepts); `scheme` is a preset
-    of them (config/presets.py: "refined", the default, or "standard", the seed's model),
-    and a stage named in the case file overrides its preset. ds_distance_d: the distance
+    of them (config/presets.py: "refined", the default; "waves", the refined stages with the
+    pair form's corrected matrix and a cap of two spacings, the wave cases'; or "standard",
+    the seed's model), and a stage or option named in the case file overrides its preset. ds_distance_d: the distance
     (in spacings) to which collision = "ds" pushes close pairs apart (scheme.DynamicStabilisation).
     split_head_m: the water head rho g h of the cap of gradient = "split"
     (scheme.SplitGradient): the antisymmetric pair form up to that pressure, the
@@ -112,7 +113,7 @@ class MPSCfg(Strict):
     divergence_model: the velocity divergence of the mixed source and of the space
     potential's "divergence" source, "plain" (D/n0) or "corrected" (with the corrective
     matrix, exact for a linear velocity field; kernels/operators.divergence_vector)."""
-    scheme: Literal["standard", "refined"] = "refined"
+    scheme: Literal["standard", "refined", "waves"] = "refined"
     radius_number_density_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 2.1
     radius_laplacian_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 3.1
     surface: StrictStr = "threshold"
@@ -147,7 +148,11 @@ class MPSCfg(Strict):
         if data.get("split_head_m") is not None and data.get("split_head_d") is not None:
             raise ValueError("mps.split_head_m and mps.split_head_d both give the split gradient's cap; give one")
         if data.get("scheme", "refined") in PRESETS:
-            data = {**PRESETS[data.get("scheme", "refined")], **data}
+            preset = dict(PRESETS[data.get("scheme", "refined")])
+            for given, other in (("split_head_m", "split_head_d"), ("split_head_d", "split_head_m")):
+                if data.get(given) is not None:
+                    preset.pop(other, None)      # the case's own cap replaces the preset's, in either unit
+            data = {**preset, **data}
         if data.get("split_head_d") is not None:
             data["split_head_m"] = None          # the head in spacings sets the cap
         return data

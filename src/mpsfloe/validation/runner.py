@@ -65,8 +65,7 @@ DENSITY_SOURCE_PRESET = ('mps.scheme="refined"', 'mps.source_term="density"', "m
 
 # the wave cases' gradient and start (solitary_wave.toml and the others), given to the
 # sloshing box (tests/test_config.py checks it against the cases)
-WAVE_CASES_GRADIENT = ['mps.scheme="refined"', 'mps.split_pair_matrix="corrected"', "mps.split_head_d=2.0",
-                       'particles.arrangement="square"']
+WAVE_CASES_GRADIENT = ['mps.scheme="waves"', 'particles.arrangement="square"']
 
 
 # the sloshing runs of `mpsfloe validate --only sloshing`: label -> (d, overrides)
