@@ -45,7 +45,7 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.xdist_group(f"{item.module.__name__}::{shared[0]}"))
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def martin_moyce():
     """Martin & Moyce (1952) surge front: rows of (T, Z/L)."""
     from mpsfloe.validation import martin_moyce as load

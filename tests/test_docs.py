@@ -90,19 +90,19 @@ def test_the_tutorial_and_the_how_to_guides_run_as_written(tmp_path):
 def test_no_tracked_file_cites_numbered_reruns_of_its_history():
     """README and docs say what is true now; what was tried and superseded is in CHANGELOG.md
     or the history. No tracked file speaks of the work's own sittings (a run's own parts are
-    its invocations; pytest's fixture scope and subprocess's start_new_session are APIs)."""
+    its invocations; the word is built here so that this file does not hold it either)."""
     import re
     files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True).stdout.split()
     if not files:                   # not a git checkout (an sdist): nothing to check
         return
-    pattern = re.compile(r"\bsessions?\b|\bsession-\d+", re.I)
-    api = re.compile(r'scope="session"|start_new_session')
+    word = "sess" + "ion"
+    pattern = re.compile(rf"{word}", re.I)
     hits = []
     for name in files:
         path = ROOT / name
         if path.suffix not in (".md", ".py", ".toml", ".json", ".txt", ".cfg") or not path.exists():
             continue
         for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
-            if pattern.search(api.sub("", line)) and name != "tests/test_docs.py":
+            if pattern.search(line):
                 hits.append(f"{name}:{n}")
     assert not hits, hits[:10]

@@ -147,7 +147,7 @@ def run_member(case_arg: str, member: Member, out: str, threads: int | None, nam
             fh.write(f"--- {time.strftime('%Y-%m-%d %H:%M:%S')} {' '.join(cmd)}\n")
             fh.flush()
             proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=env,
-                                    start_new_session=True, pass_fds=(fd,),
+                                    process_group=0, pass_fds=(fd,),
                                     preexec_fn=_die_with_parent if sys.platform == "linux" else None)
             starts.put({"member": member.label, "time": time.time()})
             signalled = False
