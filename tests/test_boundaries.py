@@ -334,10 +334,11 @@ def test_the_water_lifts_the_seed_plate_by_its_submerged_underside(tmp_path):
     takes rho g h L = 58.9 N/m up, within 2 %, in loads.csv (mean over 0.5-1 s), with no net
     horizontal force or moment about its centre (the ends' pushes cancel). Its pressure line
     along the underside (pressure_lines.csv) reads rho g h = 196 Pa within 2 % on average
-    over its 31 points (as the lift) and within 5 % at each (measured -4.7 to +1.9 %: the
-    still water's own pressure noise, 1.4 % of rho g H in the interior, is some 8 Pa, 4 % of
-    this shallow underside's), and the one down the tank's right wall rho g (H - y) within
-    2 % of rho g H at each point."""
+    over its 31 points (as the lift) and within 5 % at each (measured -4.7 to +1.9 %; the tank
+    at rest's time-averaged pressure ranges over -1.8 to +3.4 % of the local hydrostatic one
+    in its interior, docs/validation.md's still-water table, and this underside is only two
+    spacings deep), and the one down the tank's right wall rho g (H - y) within 2 % of rho g
+    H at each point."""
     from mpsfloe.validation import read_csv, run_case
     run_case("plate_at_rest", tmp_path, ["time.end_time_s=1.0", "output.vtu=false",
                                          'pressure_lines=[{name="underside", start_m=[0.35, 0.28], end_m=[0.65, 0.28]},'

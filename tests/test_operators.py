@@ -409,14 +409,14 @@ def test_space_potential_divergence_source_reads_the_motion_not_the_deficit():
                           (np.column_stack([-rel[:, 1], rel[:, 0]]) * 3.0, 0.0 * n),
                           (c * rel, -2.0 * c * n / model.n0_nd / dt)):
         s = SimpleNamespace(pos_m=pos, vel_m_s=vel, number_density=n, count=len(pos))
-        b = stage.deficient_source(s, role, nl, dt, np.zeros(len(pos)))
+        b = stage.deficient_source(s, role, nl, dt, np.zeros(len(pos)), deficient)
         assert b[deficient] == pytest.approx(expected[deficient], abs=1e-9 * 2 * c / dt)
     s = SimpleNamespace(pos_m=pos, vel_m_s=100.0 * c * rel, number_density=n, count=len(pos))
-    held = stage.deficient_source(s, role, nl, dt, np.zeros(len(pos)))[top]   # div u = 100 n / n0 /s
+    held = stage.deficient_source(s, role, nl, dt, np.zeros(len(pos)), deficient)[top]   # div u = 100 n / n0 /s
     assert held == pytest.approx(-case.mps.space_potential_divergence_limit_1_s / dt, rel=1e-12)
     zero = SpacePotentialSurface.from_case(load_case("hydrostatic", ['mps.scheme="standard"',
                                                                      'mps.surface="spp"'])[0], model)
-    assert not zero.deficient_source(s, role, nl, dt, np.zeros(len(pos))).any()
+    assert not zero.deficient_source(s, role, nl, dt, np.zeros(len(pos)), deficient).any()
 
 
 def test_space_potential_blend_is_continuous_in_the_number_density():
@@ -434,11 +434,11 @@ def test_space_potential_blend_is_continuous_in_the_number_density():
                                         "mps.space_potential_blend=[0.95, 0.99]"])
     model = Model.from_case(case)
     s = SimpleNamespace(number_density=ratio * model.n0_nd, count=len(ratio))
-    b = SpacePotentialSurface.from_case(case, model).deficient_source(s, None, None, 1e-3, scheme_source)
+    b = SpacePotentialSurface.from_case(case, model).deficient_source(s, None, None, 1e-3, scheme_source, ratio < 1)
     assert b == pytest.approx(7.0 * np.array([0, 0, 0, 0.25, 0.5, 0.75, 1, 1]), abs=1e-12)
     paper = SpacePotentialSurface.from_case(load_case("hydrostatic", ['mps.scheme="standard"',
                                                                       'mps.surface="spp"'])[0], model)
-    assert not paper.deficient_source(s, None, None, 1e-3, scheme_source).any()
+    assert not paper.deficient_source(s, None, None, 1e-3, scheme_source, ratio < 1).any()
 
 
 def test_gradients_of_the_hydrostatic_field_under_a_free_surface():

@@ -36,17 +36,13 @@ def discharge(s: Particles, x_m: float, d: float) -> float:
 
 def point_pressure(s: Particles, point_m, re_m: float) -> float:
     """Kernel-weighted pressure at a point (NaN when no particle is within re_m)."""
-    r = np.hypot(s.pos_m[:, 0] - point_m[0], s.pos_m[:, 1] - point_m[1])
-    near = (r < re_m) & has(s.kind, GRADIENT) & (s.body < 0)
-    if not near.any():
-        return np.nan
-    w = re_m / np.maximum(r[near], 1e-12 * re_m) - 1.0
-    return float((w * s.pressure_Pa[near]).sum() / w.sum())
+    return float(line_pressures(s, np.asarray([point_m], float), re_m)[0])
 
 
 def line_pressures(s: Particles, points_m: np.ndarray, re_m: float) -> np.ndarray:
-    """point_pressure at every point of points_m (M, 2), from the particles within re_m of
-    the points' bounding box."""
+    """The kernel-weighted pressure sum w p / sum w (w = re/r - 1) over the fluid, wall and
+    paddle particles within re_m of every point of points_m (M, 2), NaN where none is near;
+    only the particles in the points' bounding box grown by re_m are read."""
     lo, hi = points_m.min(axis=0) - re_m, points_m.max(axis=0) + re_m
     box = np.flatnonzero(np.all((s.pos_m >= lo) & (s.pos_m <= hi), axis=1) & has(s.kind, GRADIENT) & (s.body < 0))
     r = np.hypot(s.pos_m[box, 0][None, :] - points_m[:, :1], s.pos_m[box, 1][None, :] - points_m[:, 1:])

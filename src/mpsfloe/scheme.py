@@ -244,13 +244,13 @@ class SpacePotentialSurface:
                                             self.re_lap_m, self.lap0)
         return SpacePotential(laplacian.scale * lap, deficient)
 
-    def deficient_source(self, s, role, nlist, dt_s: float, scheme_source: np.ndarray) -> np.ndarray:
-        """The PPE source of the deficient particles (class docstring), per particle:
-        scheme_source (the scheme's own) blended with the space potential source by
-        n*/n0 over mps.space_potential_blend; the rows of the other particles are not
-        meaningful (their divergence is not computed)."""
-        if self.divergence_source:   # only the deficient rows are read (step.py)
-            deficient = (s.number_density < self.n0) & ((role & SURFACE) != 0)
+    def deficient_source(self, s, role, nlist, dt_s: float, scheme_source: np.ndarray,
+                         deficient: np.ndarray) -> np.ndarray:
+        """The PPE source of the `deficient` particles (SpacePotential.deficient; class
+        docstring), per particle: scheme_source (the scheme's own) blended with the space
+        potential source by n*/n0 over mps.space_potential_blend; the rows of the other
+        particles are not meaningful (their divergence is not computed)."""
+        if self.divergence_source:
             div = divergence_vector(s.pos_m, s.vel_m_s, nlist.near.ptr, nlist.near.idx, self.re_nd_m, self.n0, role,
                                     self.corrected_divergence, deficient)
             spp = -np.clip(div, -self.divergence_limit_1_s, self.divergence_limit_1_s) / dt_s

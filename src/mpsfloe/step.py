@@ -71,7 +71,8 @@ def pressure_system(s: Particles, role, surface, virtual, scheme: Scheme, model:
     lap = scheme.laplacian
     source = scheme.source.rhs(s, role, nlist, dt_s)
     if virtual is not None:
-        source[virtual.deficient] = scheme.surface.deficient_source(s, role, nlist, dt_s, source)[virtual.deficient]
+        source[virtual.deficient] = scheme.surface.deficient_source(s, role, nlist, dt_s, source,
+                                                                    virtual.deficient)[virtual.deficient]
     return assemble_ppe(s, role, surface, source, nlist.ptr, nlist.idx, lap.re_m, lap.code, lap.scale,
                         lap.compressibility_1_Pa / (model.position_weight * dt_s ** 2), model.fluid_density_kg_m3,
                         model.gravity_m_s2, np.zeros((3, 2)) if wall_acc_m_s2 is None else wall_acc_m_s2,
