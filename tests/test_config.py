@@ -146,8 +146,8 @@ def test_a_run_written_before_an_option_existed_has_the_same_setup():
     del old["damping_zones"]
     old["time"]["end_time_s"] = 3.0
     assert run_setup(old) == run_setup(today)
-    old["mps"]["restitution"] = 0.5
-    assert run_setup(old) != run_setup(today)
+    old["mps"]["ds_distance_d"] = 0.7
+    assert run_setup(old) is not None and run_setup(old) != run_setup(today)
     old["mps"]["no_such_key"] = 1
     assert run_setup(old) is None
 
@@ -313,3 +313,64 @@ def test_the_waves_preset_is_the_refined_one_with_the_corrected_pair_form():
     assert (own.split_head_m, own.split_head_d) == (0.01, None)
     for name in ("tank_spilling", "tank_plunging", "solitary_wave", "wave_flume", "pier_driftwood"):
         assert load_case(name)[0].mps.scheme == "waves", name
+
+
+class _Recording:
+    """A case's [mps] values that note which of them are read."""
+
+    def __init__(self, mps):
+        self._mps, self.read = mps, set()
+
+    def __getattr__(self, key):
+        self.read.add(key)
+        return getattr(self._mps, key)
+
+
+@pytest.mark.parametrize("overrides", [[], ['mps.space_potential_source="zero"'], ['mps.scheme="standard"']])
+def test_every_stage_declares_the_options_it_reads(overrides):
+    """A stage's `reads` (scheme.options_read) is what its from_case reads of [mps], beyond
+    the stage names and the radii: the refusal of unread options rests on it."""
+    from types import SimpleNamespace
+    from mpsfloe.config.schema import STAGE_KEYS
+    from mpsfloe.model import Model
+    from mpsfloe.scheme import STAGES, options_read
+    case = load_case("dam_break", overrides)[0]
+    model = Model.from_case(case)
+    values = case.mps.model_dump()
+    for key, names in STAGES.values():
+        for name, stage in names.items():
+            mps = _Recording(case.mps)
+            parts = {k: getattr(case, k) for k in type(case).model_fields} | {"mps": mps}
+            stage.from_case(SimpleNamespace(**parts), model)
+            read = mps.read - {*STAGE_KEYS, "scheme", "radius_number_density_d", "radius_laplacian_d"}
+            assert read == set(options_read(key, name, values)), (key, name)
+
+
+@pytest.mark.parametrize("overrides, option, stage", [
+    (["mps.restitution=0.5"], "restitution", "collision = 'standard'"),
+    (['mps.scheme="standard"', "mps.split_head_m=0.03"], "split_head_m", "gradient = 'split'"),
+    (['mps.scheme="standard"', "mps.ds_distance_d=0.7"], "ds_distance_d", "collision = 'ds'"),
+    (["mps.surface_threshold=0.95"], "surface_threshold", "surface = 'threshold'"),
+    (['mps.gradient_correction="matrix"'], "gradient_correction", "gradient = 'min_pressure'"),
+    (['mps.source_term="density"', 'mps.space_potential_source="zero"', 'mps.divergence_model="corrected"'],
+     "divergence_model", "source_term = 'mixed'"),
+])
+def test_an_option_no_chosen_stage_reads_is_refused_with_the_stage_named(overrides, option, stage):
+    with pytest.raises(CaseError) as err:
+        load_case("dam_break", overrides)
+    assert option in str(err.value) and stage in str(err.value) and "do not read it" in str(err.value)
+
+
+def test_options_at_their_preset_or_default_value_and_read_ones_are_accepted():
+    """An option at its preset's or default value changes nothing and is accepted (every
+    run's case.json holds all of them), as is one a chosen stage reads."""
+    for overrides in (["mps.restitution=0.2"], ['mps.scheme="standard"', "mps.split_head_m=0.04"],
+                      ['mps.gradient="min_pressure"', 'mps.gradient_correction="matrix"'],
+                      ['mps.scheme="standard"', "mps.restitution=0.5"],
+                      ['mps.space_potential_source="zero"', 'mps.divergence_model="corrected"']):
+        load_case("dam_break", overrides)
+    for name, overrides in [*((n, []) for n in builtin_cases()), ("dam_break", ['mps.gradient="min_pressure"']),
+                            ("dam_break", ['mps.scheme="standard"']),
+                            ("hydrostatic", ['mps.scheme="waves"', 'mps.gradient="min_pressure"'])]:
+        case = load_case(name, overrides)[0]
+        assert validate_case(case.model_dump(mode="json"), "case.json") == case, (name, overrides)

@@ -294,7 +294,7 @@ def test_continue_resumes_a_run_of_the_same_case_and_never_replaces_another(tmp_
                  "--set", "particles.spacing_m=0.025", "--end-time", "0.02"]) == 0
     assert "holds a run of dam_break: resuming it" in capsys.readouterr().out
     assert newest_checkpoint(out)[2]["time_s"] == pytest.approx(0.02, abs=1e-12)
-    for other in (["hydrostatic"], ["dam_break", "--set", "mps.restitution=0.5"]):
+    for other in (["hydrostatic"], ["dam_break", "--set", "mps.ds_distance_d=0.7"]):
         assert main(["run", *other, "--out", str(out), "--quiet", "--continue",
                      "--set", "particles.spacing_m=0.025", "--end-time", "0.03"]) == 2
         assert "with other settings" in capsys.readouterr().err

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mpsfloe import waves
-from mpsfloe.validation import (DENSITY_SOURCE_PRESET, front_errors, release_offset, run_dam_break, run_hydrostatic,
+from mpsfloe.validation import (SURFACE_FLAG_PRESET, front_errors, release_offset, run_dam_break, run_hydrostatic,
                                 run_short_crest, run_sloshing)
 
 pytestmark = pytest.mark.slow    # whole-case simulations: `make test-fast` leaves them out
@@ -73,10 +73,9 @@ def test_hydrostatic_rms_speed_no_worse_than_the_reference_code(hydro):
 # the surface-flag preset (DS and the antisymmetric gradient with the surface
 # flag and the density source, from the square lattice), for the tests of the stages it was
 # measured with
-PREVIOUS_REFINED = [*DENSITY_SOURCE_PRESET, 'mps.surface="threshold"', 'mps.gradient="antisymmetric"',
-                    'particles.arrangement="square"']
+PREVIOUS_REFINED = [*SURFACE_FLAG_PRESET, 'particles.arrangement="square"']
 # its space potential surface as first built: the paper's zero source and p = 0 sites, no blend
-PREVIOUS_SPP = [*DENSITY_SOURCE_PRESET, 'mps.gradient="antisymmetric"', 'particles.arrangement="square"',
+PREVIOUS_SPP = [*SURFACE_FLAG_PRESET, 'mps.surface="spp"', 'particles.arrangement="square"',
                 'mps.space_potential_source="zero"', 'mps.space_potential_pressure="zero"',
                 "mps.space_potential_blend=[1.0, 1.0]"]
 

@@ -17,10 +17,12 @@ gradient       mps.gradient         the pressure gradient of the correction (eq.
 The standard scheme (Koshizuka & Oka 1996, what the seed used) is the composition
 explicit / standard collision / threshold / density / standard / min_pressure.
 
-Adding a scheme: write the stage (a class with `from_case` and the method its slot
-calls, plus its kernel in kernels/), and register its name in STAGES below. The
-case schema takes its names from STAGES (config/schema.py), so the new name is accepted in
-`[mps]` and an unknown one is refused with the list of known ones.
+Adding a scheme: write the stage (a class with `from_case`, the method its slot calls,
+plus its kernel in kernels/, and `reads`: the [mps] options its from_case reads), and
+register its name in STAGES below. The case schema takes its names from STAGES
+(config/schema.py), so the new name is accepted in `[mps]` and an unknown one is refused
+with the list of known ones; an option the case gives that none of its chosen stages
+reads is refused with the stages that would read it.
 """
 from __future__ import annotations
 
@@ -79,6 +81,8 @@ class Collision:
     Model.position_weight (1; 1/2 under the verlet integrator, whose second half drift
     carries the other half), so the step moves a particle by the change times dt either way."""
 
+    reads = ("collision_distance_d", "restitution")
+
     def __init__(self, distance_m: float, restitution: float, position_weight: float = 1.0):
         self.distance_m = distance_m
         self.restitution = restitution
@@ -108,6 +112,8 @@ class DynamicStabilisation:
     particle by s either way (the whole s at once under verlet pushed 1.5 s, and at
     1 ms steps doubled the deep box's decay, docs/validation.md, "The time integrator")."""
 
+    reads = ("ds_distance_d",)
+
     def __init__(self, distance_m: float, position_weight: float = 1.0):
         self.distance_m = distance_m
         self.position_weight = position_weight
@@ -126,6 +132,8 @@ class DynamicStabilisation:
 class NoRegulariser:
     """No regularisation of the particle positions."""
 
+    reads = ()
+
     @classmethod
     def from_case(cls, case, model: Model):
         return cls()
@@ -138,6 +146,8 @@ class NoRegulariser:
 class ThresholdSurface:
     """Free surface where n*_i < beta n0 (Koshizuka & Oka 1996), beta = mps.surface_threshold,
     for the particles with the SURFACE role."""
+
+    reads = ("surface_threshold",)
 
     def __init__(self, n0: float, beta: float):
         self.n0 = n0
@@ -224,12 +234,24 @@ class SpacePotentialSurface:
         # refined tank at rest ranged over 11 % of rho g H instead of 1.4 % (docs/physics.md)
         self.lap0 = lattice_laplacian_density(laplacian_code, model.re_lap_m, model.spacing_m)
 
+    @staticmethod
+    def reads(values) -> tuple[str, ...]:
+        """The [mps] options this stage reads: the divergence source's two only where
+        mps.space_potential_source = "divergence"."""
+        own = ("space_potential_pressure", "space_potential_source", "space_potential_blend")
+        if values["space_potential_source"] == "divergence":
+            return (*own, "space_potential_divergence_limit_1_s", "divergence_model")
+        return own
+
     @classmethod
     def from_case(cls, case, model: Model):
-        return cls(model, STAGES["laplacian"][1][case.mps.laplacian].code,
-                   case.mps.space_potential_pressure == "extrapolated",
-                   case.mps.space_potential_source == "divergence", case.mps.space_potential_blend,
-                   case.mps.space_potential_divergence_limit_1_s, case.mps.divergence_model == "corrected")
+        m = case.mps
+        divergence = {}
+        if m.space_potential_source == "divergence":
+            divergence = {"divergence_source": True, "divergence_limit_1_s": m.space_potential_divergence_limit_1_s,
+                          "corrected_divergence": m.divergence_model == "corrected"}
+        return cls(model, STAGES["laplacian"][1][m.laplacian].code, m.space_potential_pressure == "extrapolated",
+                   blend=m.space_potential_blend, **divergence)
 
     def detect(self, s, role, nlist) -> np.ndarray:
         return np.zeros(s.count, dtype=bool)
@@ -269,6 +291,8 @@ class DensitySource:
     dt^2 grad p / rho the correction moves a particle by (1, or 1/2 under the verlet
     integrator), so that the step removes the share gamma of the density error either way."""
 
+    reads = ("pressure_relaxation",)
+
     def __init__(self, n0: float, relaxation: float, position_weight: float = 1.0):
         self.n0 = n0
         self.relaxation = relaxation
@@ -287,6 +311,8 @@ class MixedSource(DensitySource):
     J. Comput. Phys. 229: 4279); <div u*> the plain MPS model or, with
     mps.divergence_model = "corrected", the corrective matrix's (exact for a linear
     velocity field on any arrangement; kernels/operators.divergence_vector)."""
+
+    reads = ("pressure_relaxation", "divergence_model")
 
     def __init__(self, n0: float, relaxation: float, re_m: float, corrected_divergence: bool = False,
                  position_weight: float = 1.0):
@@ -310,6 +336,8 @@ class HigherOrderSource:
     Eng. 56: 419): the exact rate of change of n from the predicted velocities u* at r*
     (kernels/operators.py: number_density_rate), in place of the displacement-based
     (n* - n0) / dt^2, so there is no 1/dt^2 amplification of a number-density error."""
+
+    reads = ()
 
     def __init__(self, n0: float, re_m: float):
         self.n0 = n0
@@ -346,6 +374,8 @@ class StandardLaplacian:
     hydrostatically or left out (mps.wall_pressure), negative pressure clamped or kept
     (mps.negative_pressure)."""
 
+    reads = ("compressibility_1_Pa", "wall_pressure", "negative_pressure")
+
     code = LAPLACIAN_STANDARD
 
     def __init__(self, model: Model, compressibility_1_Pa: float, hydrostatic: bool, clamp: bool):
@@ -380,6 +410,8 @@ class MinPressureGradient:
     minimum (Koshizuka & Oka 1996; always repulsive), at re_nd; with
     mps.gradient_correction = "matrix" the corrective matrix replaces D/n0
     (Khayyer & Gotoh 2011; kernels/operators.py)."""
+
+    reads = ("gradient_correction",)
 
     def __init__(self, model: Model, corrected: bool):
         self.re_m = model.re_nd_m
@@ -428,6 +460,8 @@ class AntisymmetricGradient(DifferenceGradient):
     (tests/test_operators.py: 0 instead of rho g on a hydrostatic lattice); it is left
     out here."""
 
+    reads = ()
+
     @classmethod
     def from_case(cls, case, model: Model):
         return cls(model, False)
@@ -461,6 +495,8 @@ class SplitGradient:
     exactly antisymmetric, and exact for a linear q on a strained arrangement, where the
     plain form is off by the strain times grad q (the spurious elastic force that made a
     standing wave fast and damped it; docs/validation.md, "The pair form's matrix")."""
+
+    reads = ("split_head_m", "split_head_d", "split_pair_matrix")
 
     def __init__(self, model: Model, cap_Pa: float, paired: bool = False):
         self.re_m = model.re_nd_m
@@ -502,6 +538,17 @@ def stage_names(key: str) -> tuple[str, ...]:
     for case_key, names in STAGES.values():
         if case_key == key:
             return tuple(names)
+    raise KeyError(key)
+
+
+def options_read(key: str, name: str, values) -> tuple[str, ...]:
+    """The [mps] options that the stage `name` of case key mps.<key> reads in its
+    from_case (its `reads`: a tuple, or a function of the case's [mps] values where what
+    it reads depends on another option); values: the case's [mps] values by key."""
+    for case_key, names in STAGES.values():
+        if case_key == key:
+            reads = names[name].reads
+            return reads(values) if callable(reads) else reads
     raise KeyError(key)
 
 

@@ -87,19 +87,52 @@ class FluidCfg(Strict):
     filter_width_d: Annotated[float, Field(strict=True, gt=0, le=5, allow_inf_nan=False)] = 1.0
 
 
+STAGE_KEYS = ("collision", "surface", "source_term", "laplacian", "gradient")
+
+
+def _refuse_unread(mps: "MPSCfg") -> None:
+    """A ValueError for an option of [mps] that stands at other than its preset's or
+    default value (so the case set it) and that none of the case's chosen stages reads,
+    naming the stages that would read it (scheme.options_read): a stage's option is never
+    accepted and ignored. (A value equal to the preset's or the default changes nothing;
+    the resolved case.json of a run holds every option at such a value or at one its
+    stages read.)"""
+    from mpsfloe.scheme import STAGES, options_read   # here: scheme.py imports this module
+    values = mps.model_dump()
+    baseline = {k: f.default for k, f in MPSCfg.model_fields.items()} | PRESETS[mps.scheme]
+    if baseline["split_head_d"] is not None:
+        baseline["split_head_m"] = None      # a preset's cap in spacings (_preset)
+    chosen = {key: values[key] for key in STAGE_KEYS}
+    known = {key: names for key, names in STAGES.values()}
+    read = {o for key, name in chosen.items() for o in options_read(key, name, values)}
+    for option, value in values.items():
+        if option in (*STAGE_KEYS, "scheme") or value == baseline[option] or option in read:
+            continue
+        readers = [f"{key} = {name!r}" for key in STAGE_KEYS for name in known[key]
+                   if option in options_read(key, name, values)]
+        if readers:
+            stages = ", ".join(f"{key} = {chosen[key]!r}" for key in STAGE_KEYS)
+            raise ValueError(f"mps.{option} = {value!r} is read only by the stage{'s' if len(readers) > 1 else ''} "
+                             f"{' or '.join(readers)}, and this case's stages ({stages}) do not read it: "
+                             f"remove it, or choose a stage that reads it")
+
+
 class MPSCfg(Strict):
     """Model choices. collision, surface, source_term, laplacian and gradient name stages
     of the scheme (scheme.py: STAGES lists the names each accepts); `scheme` is a preset
     of them (config/presets.py: "refined", the default; "waves", the refined stages with the
     pair form's corrected matrix and a cap of two spacings, the wave cases'; or "standard",
-    the seed's model), and a stage or option named in the case file overrides its preset. ds_distance_d: the distance
+    the seed's model), and a stage or option named in the case file overrides its preset. An
+    option that none of the chosen stages reads (scheme.py: each stage's `reads`) is refused,
+    with the stages that read it named, unless it stands at its preset's or default value.
+    ds_distance_d: the distance
     (in spacings) to which collision = "ds" pushes close pairs apart (scheme.DynamicStabilisation).
     split_head_m: the water head rho g h of the cap of gradient = "split"
     (scheme.SplitGradient): the antisymmetric pair form up to that pressure, the
     corrected difference form above it. split_head_d: the same head as a multiple of the
     particle spacing, in its place (the cap's stiffness holds the water still only down
-    to about one spacing, and it damps a wave in proportion to the head; the wave cases
-    give 1.0); give one of the two (where split_head_d is given, split_head_m is None).
+    to about one spacing, and it damps a wave in proportion to the head; the "waves"
+    preset gives 2.0); give one of the two (where split_head_d is given, split_head_m is None).
     split_pair_matrix: the normalisation of the split gradient's pair form, "plain"
     (2/n0, the antisymmetric form's) or "corrected" (the pair's mean corrective matrix
     (C_i + C_j)/2: still exactly antisymmetric, and exact for a linear pressure on a
@@ -160,11 +193,16 @@ class MPSCfg(Strict):
     @model_validator(mode="after")
     def _registered_stages(self):
         from mpsfloe.scheme import stage_names   # here: scheme.py imports this module
-        for key in ("collision", "surface", "source_term", "laplacian", "gradient"):
+        for key in STAGE_KEYS:
             names = stage_names(key)
             if getattr(self, key) not in names:
                 raise ValueError(f"mps.{key} = {getattr(self, key)!r} is not a known stage; "
                                  f"choose one of {', '.join(repr(n) for n in names)}")
+        return self
+
+    @model_validator(mode="after")
+    def _every_option_read(self):
+        _refuse_unread(self)
         return self
 
     @model_validator(mode="after")

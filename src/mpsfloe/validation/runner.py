@@ -61,6 +61,9 @@ SECOND_ORDER_PADDLES = {"order 1": (1, "full"), "order 2, long-wave theory": (2,
 # held at 10 /s; its water held a body of specific gravity 1.2 up
 DENSITY_SOURCE_PRESET = ('mps.scheme="refined"', 'mps.source_term="density"', "mps.pressure_relaxation=0.2",
                      "mps.split_head_m=0.04", "mps.space_potential_divergence_limit_1_s=10.0")
+# its source with the surface flag and the antisymmetric gradient (the surface-flag preset:
+# no cap, no divergence source, which these stages do not read)
+SURFACE_FLAG_PRESET = (*DENSITY_SOURCE_PRESET[:3], 'mps.surface="threshold"', 'mps.gradient="antisymmetric"')
 
 
 # the wave cases' gradient and start (solitary_wave.toml and the others), given to the
@@ -104,7 +107,7 @@ def validate_all(out_dir: Path, only=None) -> dict:
         refined = ['mps.scheme="refined"']
         perturbed = [*refined, "particles.start_velocity_noise_m_s=0.001", "particles.seed=3"]
         # the surface-flag preset: DS and the antisymmetric gradient with the flag
-        previous = [*DENSITY_SOURCE_PRESET, 'mps.surface="threshold"', 'mps.gradient="antisymmetric"']
+        previous = list(SURFACE_FLAG_PRESET)
         rows = (("standard", ['mps.scheme="standard"'], True), ("refined", refined, True),
                 ("refined, 1 mm/s start", perturbed, True),
                 ("refined without the blend (the paper's one-sided source at every n* < n0)",
@@ -172,8 +175,9 @@ def validate_all(out_dir: Path, only=None) -> dict:
                                         for th in ("long_wave", "linear")}
         if "flume" in wanted:
             euler = 'time.integrator="euler"'    # the seed's step
-            flumes = (("standard", ['mps.scheme="standard"', euler]),
-                      ("standard, no collisions", ['mps.scheme="standard"', 'mps.collision="off"', euler]),
+            standard = ['mps.scheme="standard"', 'mps.divergence_model="plain"']   # the flume's is the mixed source's
+            flumes = (("standard", [*standard, euler]),
+                      ("standard, no collisions", [*standard, 'mps.collision="off"', euler]),
                       ("refined", ['mps.scheme="refined"']),
                       ("refined, the euler integrator", ['mps.scheme="refined"', euler]),
                       ("refined, the euler integrator and the plain divergence model",
