@@ -6,7 +6,9 @@ simulated from 0 to 0.2 s with the default scheme (refined); dam_break_standard 
 with mps.scheme = "standard" (Koshizuka & Oka 1996, the reference code's).
 bodies_*: the body module's cost. channel: the
 open_channel case at d = 4 mm (about 21,000 particles) with inflow, weir and sink,
-whose `boundaries` phase is the cost of the inflow and outflow. shared_machine: the
+whose `boundaries` phase is the cost of the inflow and outflow. scaling_*: the reference
+dam break's first 0.05 s at three spacings (the step's cost per particle as the count
+grows four and sixteen times). shared_machine: the
 start of the reference dam break run as `mpsfloe run` alone, then twice at once, each
 choosing its threads by the load (mpsfloe.threads): the speed of each against alone.
 Prints one table, then one JSON object as the last line.
@@ -21,9 +23,12 @@ import tempfile
 import time
 from pathlib import Path
 
-import mpsfloe  # noqa: F401  (thread settings before numpy)
-from mpsfloe.config import load_case
-from mpsfloe.simulation import Simulation
+from mpsfloe.process import tune_for_runs
+
+tune_for_runs()   # a run's process settings (BLAS on one thread, ...), as the command makes them
+
+from mpsfloe.config import load_case  # noqa: E402  (after the settings)
+from mpsfloe.simulation import Simulation  # noqa: E402
 
 
 def bench_case(name: str, overrides: list[str], end_time_s: float, warmup_steps: int = 3) -> dict:
@@ -74,7 +79,24 @@ BENCHES = {
     "bodies_6": ("dam_break", ["particles.spacing_m=0.0025", _floes(6)], 0.02),
     "bodies_100": ("dam_break", ["particles.spacing_m=0.0025", _floes(100)], 0.02),
     "channel": ("open_channel", ["particles.spacing_m=0.004"], 0.3),
+    # how the step's cost grows with the particle count: the reference dam break's first
+    # 0.05 s at d = 5, 2.5 and 1.25 mm (about 6k, 24k and 94k particles)
+    "scaling_5mm": ("dam_break", ["particles.spacing_m=0.005"], 0.05),
+    "scaling_2.5mm": ("dam_break", ["particles.spacing_m=0.0025"], 0.05),
+    "scaling_1.25mm": ("dam_break", ["particles.spacing_m=0.00125"], 0.05),
 }
+SCALING = ("scaling_5mm", "scaling_2.5mm", "scaling_1.25mm")
+
+
+def scaling(rows: list[dict]) -> dict | None:
+    """The scaling rows' ms a step per thousand particles, the largest over the smallest
+    of them (linear growth: 1), and their CG iterations a step."""
+    rows = [r for r in rows if r["bench"] in SCALING]
+    if len(rows) < 2:
+        return None
+    per_k = {r["bench"]: 1e3 * r["ms_per_step"] / r["particles"] for r in rows}
+    return {"ms_per_step_per_1000_particles": per_k, "spread": max(per_k.values()) / min(per_k.values()),
+            "ppe_iterations": {r["bench"]: r["ppe_iterations_mean"] for r in rows}}
 
 
 SHARED = ("dam_break", ["particles.spacing_m=0.0025"], 0.05)
@@ -112,7 +134,7 @@ def bench_shared() -> dict:
             "speed_vs_alone": [alone["ms_per_step"] / s["ms_per_step"] for s in pair]}
 
 
-def table(rows: list[dict], shared: dict | None) -> str:
+def table(rows: list[dict], shared: dict | None, grow: dict | None = None) -> str:
     """The benchmarks as one table (ms per step by phase, PPE iterations, throughput)."""
     head = ("bench", "particles", "steps", "wall s", "ms/step", "search", "kernels", "assembly", "solve",
             "bodies", "bound.", "PPE it", "p-steps/s")
@@ -129,6 +151,11 @@ def table(rows: list[dict], shared: dict | None) -> str:
                      + ", ".join(f"{m:.1f} ms/step on {t} thread{'s' if t > 1 else ''} ({v:.2f} x alone)"
                                  for m, t, v in zip(shared["ms_per_step_together"], shared["threads_together"],
                                                     shared["speed_vs_alone"])))
+    if grow is not None:
+        lines.append("scaling: ms a step per 1000 particles " + ", ".join(
+            f"{k.split('_')[1]} {v:.2f} ({grow['ppe_iterations'][k]:.1f} CG it.)"
+            for k, v in grow["ms_per_step_per_1000_particles"].items())
+            + f"; largest / smallest {grow['spread']:.2f}")
     return "\n".join(lines)
 
 
@@ -146,10 +173,11 @@ def main(argv=None) -> int:
         r["bench"] = key
         rows.append(r)
         print(f"{key}: {r['wall_s']:.1f} s", file=sys.stderr, flush=True)
-    print(table(rows, shared), flush=True)
+    grow = scaling(rows)
+    print(table(rows, shared, grow), flush=True)
     record = rows[0] if rows else {}
-    print(json.dumps({**record, "benchmarks": rows, "shared_machine": shared} if len(rows) != 1 or shared
-                     else record))
+    print(json.dumps({**record, "benchmarks": rows, "shared_machine": shared, "scaling": grow}
+                     if len(rows) != 1 or shared else record))
     return 0
 
 

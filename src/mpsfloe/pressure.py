@@ -170,8 +170,8 @@ def _compacted(diag, counts, slot_cols, slot_vals, ptr, particle) -> "SplitMatri
 class SplitMatrix:
     """A symmetric system matrix as the solver's kernels read it (kernels/sparse.py): its
     diagonal in double precision and its off-diagonal entries as CSR, values in single
-    precision and indices in 32 bits (the products are memory-bound: 8 bytes an entry
-    instead of 12)."""
+    precision and indices in 32 bits (8 bytes an entry instead of 12: the products stream
+    the matrix at every iteration)."""
     diag: np.ndarray
     indptr: np.ndarray
     indices: np.ndarray
@@ -328,7 +328,7 @@ class AMGPreconditioner:
     grow along the strong couplings only, so theta = 0 on the wide MPS stencil (some 28
     neighbours a row) makes aggregates of about 30 particles, a coarse level too coarse
     for the V-cycle to help much. Every level is stored in single precision (the cycle
-    is memory-bound and only preconditions).
+    only preconditions).
     """
 
     omega = 2.0 / 3.0

@@ -1,8 +1,8 @@
 """Parallel sparse kernels for the pressure solver's V-cycle and CG.
 
 A system matrix is kept split (pressure.SplitMatrix): its diagonal in double precision
-and its off-diagonal entries as CSR in single precision with 32-bit indices (the products
-are memory-bound; every sum is accumulated in double precision). The prolongators and
+and its off-diagonal entries as CSR in single precision with 32-bit indices (8 bytes an
+entry; every sum is accumulated in double precision). The prolongators and
 restrictions are plain CSR.
 
 Every kernel gives the same result, bit for bit, whatever NUMBA_NUM_THREADS: rows are
