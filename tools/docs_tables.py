@@ -14,6 +14,7 @@ write (a test runs it in CI).
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import math
 import re
@@ -520,9 +521,106 @@ def onset_table(res: dict, name: str = "floe_at_plate") -> str:
     return "\n".join(lines) + "\n"
 
 
+# the plate's underside below still water (m) -> the sweep at the onset speed that holds it:
+# its ensemble.json kept in docs/img/onset (the 2 cm plate is the map's own 0.20 m/s point)
+DRAFT_SWEEPS = {0.01: "floe_at_plate_draft1", 0.02: "floe_at_plate", 0.03: "floe_at_plate_draft3"}
+DRAFT_SPEED_M_S = 0.2
+
+
+def draft_table() -> str:
+    """docs/results.md's table of the plate's depth: one floe at the onset speed with the
+    plate's underside 1, 2 and 3 cm below still water (the plate 4 cm thick throughout):
+    members, the probability of going under (95 % Wilson interval), the modes, the time
+    from the passage's start to fully under."""
+    lines = ["| underside below still water | members finished | goes under: p (95 % interval) | modes | "
+             "passage to fully under (s) |", "|---|---|---|---|---|"]
+    for depth_m, name in DRAFT_SWEEPS.items():
+        path = ONSET / f"{name}.json"
+        if not path.exists():
+            lines.append(f"| {100 * depth_m:g} cm | not run yet | | | |")
+            continue
+        ens = json.loads(path.read_text())
+        pt = next(p for p in ens["points"] if abs(next(iter(p["values"].values())) - DRAFT_SPEED_M_S) < 1e-9)
+        f = pt["floes"][0] if pt["floes"] else None
+        g = f["goes_under"] if f else {"of": 0}
+        modes = ", ".join(f"{m} {v['count']}" for m, v in f["modes"].items() if v["count"]) if f else "–"
+        t = f.get("time_to_submerge_s", {}) if f else {}
+        lines.append(f"| {100 * depth_m:g} cm | {pt['finished']} of {pt['members']} | "
+                     + (f"{g['p']:.2f} ({g['low']:.2f}-{g['high']:.2f}), {g['count']} of {g['of']} | " if g["of"]
+                        else "– | ")
+                     + f"{modes or '–'} | " + (f"{t['mean']:.2f} ± {t['std']:.2f}" if t.get("n") else "–") + " |")
+    return "\n".join(lines) + "\n"
+
+
+def paper_sequence(rows: list[dict]) -> dict[str, bool]:
+    """Which parts of the seed paper's sequence (docs/seed_paper.md) one member of the six-floe
+    row shows, from its members.csv rows (one a floe): every floe under; floe 1
+    under-turning; floes 2 and 3 half-turning; floe 6 under before 4 and 5; floe 5 last,
+    sliding."""
+    floe = {int(r["body"]): r for r in rows}
+    under = {b: r["submerged_at_s"] != "" and r["carried_over"] != "true" for b, r in floe.items()}
+    at = {b: float(floe[b]["submerged_at_s"]) for b in floe if under[b]}
+    mode = {b: r["mode"] for b, r in floe.items()}
+    return {"all six under": all(under.values()) and len(floe) == 6,
+            "1 under-turning": mode.get(1) == "under-turning",
+            "2 and 3 half-turning": mode.get(2) == mode.get(3) == "half-turning",
+            "6 before 4 and 5": 6 in at and all(at[6] < at.get(b, math.inf) for b in (4, 5)),
+            "5 last, sliding": mode.get(5) == "sliding" and 5 in at and at[5] == max(at.values())}
+
+
+def row_table(res: dict, name: str = "channel_current") -> str:
+    """docs/results.md's map of the six-floe row over the inflow speed, from the sweep's
+    ensemble.json and members.csv kept as docs/img/onset/NAME.json and NAME_members.csv. Per
+    speed: the members finished, the floes under per member, the probability that all six
+    go under and that a floe does (pooled, with 95 % Wilson intervals), each floe's count of
+    going under, the modes, the most common order; then how many members show each part of
+    the paper's sequence (paper_sequence)."""
+    from mpsfloe.ensemble.stats import pooled_under
+    path, members_path = ONSET / f"{name}.json", ONSET / f"{name}_members.csv"
+    if not path.exists() or not members_path.exists():
+        return "(no sweep recorded yet)\n"
+    ens = json.loads(path.read_text())
+    with members_path.open() as f:
+        members = [r for r in csv.DictReader(f) if r["status"] == "done"]
+    by_member: dict[tuple, list] = {}
+    for r in members:
+        by_member.setdefault((int(r["point"]), int(r["member"])), []).append(r)
+    lines = ["| inflow (m/s) | members finished | floes under, each member | all six under: p (95 %) | "
+             "a floe under: p (95 %) | floes 1-6 under | modes | most common order |",
+             "|---|---|---|---|---|---|---|---|"]
+    parts = {}
+    for pt in ens["points"]:
+        u = next(iter(pt["values"].values()))
+        mine = [rows for (p, _), rows in sorted(by_member.items()) if p == pt["point"]]
+        counts = [sum(r["submerged_at_s"] != "" and r["carried_over"] != "true" for r in rows) for rows in mine]
+        a, pooled = pt["all_under"], pooled_under(pt)
+        each = " / ".join(str(f["goes_under"]["count"]) for f in pt["floes"]) if pt["floes"] else "–"
+        modes = {}
+        for f in pt["floes"]:
+            for m, prob in f["modes"].items():
+                if prob["count"]:
+                    modes[m] = modes.get(m, 0) + prob["count"]
+        order = "-".join(str(b) for b in pt["order"]["most_common"]) if pt.get("order") else ""
+        lines.append(f"| {u:g} | {pt['finished']} of {pt['members']} | {', '.join(map(str, counts)) or '–'} | "
+                     + (f"{a['p']:.2f} ({a['low']:.2f}-{a['high']:.2f}) | " if a["of"] else "– | ")
+                     + (f"{pooled['p']:.2f} ({pooled['low']:.2f}-{pooled['high']:.2f}) | " if pooled["of"] else "– | ")
+                     + f"{each} | {', '.join(f'{m} {c}' for m, c in modes.items()) or '–'} | {order or 'none'} |")
+        for rows in mine:
+            for part, shown in paper_sequence(rows).items():
+                parts.setdefault(part, [0, 0])
+                parts[part][0] += shown
+                parts[part][1] += 1
+    lines.append("")
+    lines.append("The paper's sequence, part by part, in the members finished (all speeds): "
+                 + "; ".join(f"{part}: {k} of {n}" for part, (k, n) in parts.items()) + "."
+                 + ("" if ens.get("complete") else " The sweep is not complete: members are still to run."))
+    return "\n".join(lines) + "\n"
+
+
 # the seed paper's result on the onset map: its row of six floes all go under at 0.1 m/s
 # (docs/seed_paper.md); the map's case is one floe, so the star is the paper's row, not its case
-PAPER_POINTS = {"floe_at_plate": [(0.1, 1.0, "the paper: its row of six floes all under (channel_current)")]}
+PAPER_POINTS = {"floe_at_plate": [(0.1, 1.0, "the paper: its row of six floes all under (channel_current)")],
+                "channel_current": [(0.1, 1.0, "the paper: all six under")]}
 
 
 def onset_figure(name: str = "floe_at_plate") -> Path | None:
@@ -540,6 +638,8 @@ def onset_figure(name: str = "floe_at_plate") -> Path | None:
 TARGETS = {"status": (ROOT / "README.md", readme_status),
            "onset": (ROOT / "docs" / "results.md", onset_table),
            "onset_no_sps": (ROOT / "docs" / "results.md", lambda res: onset_table(res, "floe_at_plate_no_sps")),
+           "row_map": (ROOT / "docs" / "results.md", row_table),
+           "plate_draft": (ROOT / "docs" / "results.md", lambda res: draft_table()),
            "validation": (ROOT / "docs" / "validation.md", readme_validation),
            "measured": (ROOT / "docs" / "validation.md", validation_measured),
            "still_water": (ROOT / "docs" / "validation.md", still_water_table),
@@ -585,9 +685,9 @@ def main(argv=None) -> int:
               + ": run 'make docs'", file=sys.stderr)
         return 1
     if not args.check:
-        figure = onset_figure()
+        figures = [f for f in (onset_figure(), onset_figure("channel_current")) if f]
         print("updated " + (", ".join(_name(p) for p in stale) or "nothing")
-              + (f"; drew {_name(figure)}" if figure else ""))
+              + (f"; drew {', '.join(_name(f) for f in figures)}" if figures else ""))
     return 0
 
 
