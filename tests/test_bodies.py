@@ -640,3 +640,31 @@ def test_a_contact_log_resumed_from_its_checkpoint_state_writes_what_a_straight_
     assert rows[0]["peak_force_N_per_m"] == pytest.approx(0.01 * 29 / dt) and rows[0]["peak_time_s"] == pytest.approx(0.029)
     assert resumed.summary() == straight.summary() == {"events": 4, "largest": {
         k: rows[2][k] for k in ("body", "obstacle", "peak_force_N_per_m", "peak_time_s", "start_s", "end_s")}}
+
+
+def test_a_floe_under_a_plates_corner_is_pushed_out_through_the_underside_not_the_face():
+    """A floe whose top has come 3.5 mm up into the plate's underside right at its corner
+    (floe_at_plate, d = 1 cm: the plate's face at x = 1.5 m, its underside at 0.43 m; the
+    floe's top-row particle 2 mm past the corner particle's x, which is its nearest wall
+    particle): the contact pushes it back down through the underside by the overlap, not 1 cm
+    upstream through the face, which it is not behind (kernels/contact.nearest_obstacle)."""
+    from mpsfloe.simulation import Simulation
+    from mpsfloe.state import roles
+    d = 0.01
+    case = load_case("floe_at_plate", ["bodies.0.center_m=[1.537, 0.405]", "bodies.0.velocity_m_s=[0.0, 0.0]"])[0]
+    sim = Simulation(case)
+    s, b = sim.particles, sim.bodies
+    b.velocity_m_s[:], b.omega_rad_s[:] = 0.0, 0.0
+    b.centroid_m[0] = [1.537, 0.4135]          # its top at 0.4335, 3.5 mm into the underside
+    b.place(s)
+    corner = np.flatnonzero((s.solid == 1) & (np.hypot(s.pos_m[:, 0] - 1.505, s.pos_m[:, 1] - 0.435) < 1e-9))
+    assert corner.size == 1
+    top = s.pos_m[s.kind == BODY]
+    assert np.isclose(top[:, 0].min(), 1.492) and np.isclose(top[:, 1].max(), 0.4285)
+    sim.nlist.build(s.pos_m)
+    before = b.centroid_m[0].copy()
+    b.begin_step(s)
+    b.resolve_contacts(s, roles(s.kind), sim.nlist.ptr, sim.nlist.idx, 1.0 * d, 0.0, 0.0, 1e-3)
+    moved = b.centroid_m[0] - before
+    assert abs(moved[0]) < 1e-4, moved                       # not out through the face
+    assert moved[1] == pytest.approx(-0.0035, abs=5e-4), moved   # down by the overlap (its top 1 contact distance under the row)

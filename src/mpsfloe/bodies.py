@@ -31,7 +31,7 @@ from mpsfloe.components import Component
 from mpsfloe.config import BodyCfg, Case
 from mpsfloe.config.schema import circle_vertices
 from mpsfloe.geometry import contains
-from mpsfloe.kernels.contact import nearest_obstacle
+from mpsfloe.kernels.contact import facing_normals, nearest_obstacle
 from mpsfloe.output.series import BODY_COLUMNS, body_rows
 from mpsfloe.state import BODY
 
@@ -285,14 +285,14 @@ class RigidBodies(Component):
         search_m = math.hypot(contact_m, self.spacing_m)   # a face's touching particle may sit between two
         for _ in range(rounds):   # the moved bodies may touch at new points: find them again
             near, _ = nearest_obstacle(s.pos_m, role, s.body, ptr, idx, search_m)
-            contacts, deepest = self._contact_points(s, np.flatnonzero(near >= 0), near, contact_m)
+            contacts, deepest = self._contact_points(s, np.flatnonzero(near >= 0), near, contact_m, role, ptr, idx)
             if not contacts or (found and deepest > 0.95 * contact_m):
                 break
             found += self._sweep(contacts, contact_m, restitution, friction, slide_dt_s, iterations)
             self.place(s)
         return found
 
-    def _contact_points(self, s, sel, near, contact_m):
+    def _contact_points(self, s, sel, near, contact_m, role, ptr, idx):
         """The contact manifolds (resolve_contacts) of the body particles sel and their
         nearest obstacle particles near[sel]: a list of (A, B, q_A, q_B or None, the wall
         particle's position, velocity and face normal or None, its solid), and the smallest
@@ -305,6 +305,9 @@ class RigidBodies(Component):
         dist = np.hypot(pair[:, 0], pair[:, 1])
         face = s.normal_m[j]
         on_face = (b < 0) & (np.hypot(face[:, 0], face[:, 1]) > 0.5)   # a wall with a face normal
+        if on_face.any():   # the face each one meets (at a convex corner, not always its particle's)
+            face[on_face] = facing_normals(s.pos_m, s.normal_m, s.solid, role, ptr, idx, sel[on_face],
+                                           j[on_face], self.spacing_m)
         normal = np.where(on_face[:, None], face, pair / np.maximum(dist, 1e-300)[:, None])
         gap = np.where(on_face, (pair * normal).sum(axis=1), dist)
         touch = gap < CONTACT_MARGIN * contact_m   # a resting body hovers at contact_m, give or take round-off
@@ -312,7 +315,7 @@ class RigidBodies(Component):
             return [], math.inf
         sel, j, b, normal, gap, on_face = sel[touch], j[touch], b[touch], normal[touch], gap[touch], on_face[touch]
         a = s.body[sel]
-        key = a * (self.count + OBSTACLE_KEYS) + obstacle_key(s, j, self.count)
+        key = a * (self.count + OBSTACLE_KEYS) + obstacle_key(s, j, self.count, normal)
         order = np.lexsort((gap, key))
         starts = np.flatnonzero(np.r_[True, key[order][1:] != key[order][:-1]])
         ends = np.r_[starts[1:], len(order)]
@@ -473,10 +476,10 @@ CONTACT_MARGIN = 1.02      # a point within 1.02 contact_m is in contact (its ve
 OBSTACLE_KEYS = 8 * 4096   # face sectors times solids: room for every wall obstacle
 
 
-def obstacle_key(s, j, body_count: int) -> np.ndarray:
+def obstacle_key(s, j, body_count: int, normal_m) -> np.ndarray:
     """The obstacle that particle j stands for: its body number, or body_count + 8 x its
-    solid + the 45-degree sector of its face normal."""
-    angle = np.arctan2(s.normal_m[j, 1], s.normal_m[j, 0])
+    solid + the 45-degree sector of the face normal met there (normal_m, a row each j)."""
+    angle = np.arctan2(normal_m[:, 1], normal_m[:, 0])
     sector = np.mod(np.rint(angle / (np.pi / 4)), 8).astype(np.int64)
     wall = body_count + 8 * s.solid[j].astype(np.int64) + sector
     return np.where(s.body[j] >= 0, s.body[j], wall)
