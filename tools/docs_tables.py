@@ -638,6 +638,7 @@ def onset_figure(name: str = "floe_at_plate") -> Path | None:
 TARGETS = {"status": (ROOT / "README.md", readme_status),
            "onset": (ROOT / "docs" / "results.md", onset_table),
            "onset_no_sps": (ROOT / "docs" / "results.md", lambda res: onset_table(res, "floe_at_plate_no_sps")),
+           "onset_fix": (ROOT / "docs" / "results.md", lambda res: onset_table(res, "floe_at_plate_fix")),
            "row_map": (ROOT / "docs" / "results.md", row_table),
            "plate_draft": (ROOT / "docs" / "results.md", lambda res: draft_table()),
            "validation": (ROOT / "docs" / "validation.md", readme_validation),
