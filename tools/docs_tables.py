@@ -522,8 +522,8 @@ def onset_table(res: dict, name: str = "floe_at_plate") -> str:
 
 
 # the plate's underside below still water (m) -> the sweep at the onset speed that holds it:
-# its ensemble.json kept in docs/img/onset (the 2 cm plate is the map's own 0.20 m/s point)
-DRAFT_SWEEPS = {0.01: "floe_at_plate_draft1", 0.02: "floe_at_plate", 0.03: "floe_at_plate_draft3"}
+# its ensemble.json kept in docs/img/onset (the 2 cm plate is the corner-fix rerun's 0.20 m/s point)
+DRAFT_SWEEPS = {0.01: "floe_at_plate_draft1", 0.02: "floe_at_plate_fix", 0.03: "floe_at_plate_draft3"}
 DRAFT_SPEED_M_S = 0.2
 
 
