@@ -15,8 +15,8 @@ time to the first is how far the phase is from the machine's limit.
 The passes counted are those of step.advance under the refined scheme: the predictor's
 strain rate (near rows) and viscous term (full rows), the regulariser (near), the number
 density (near), the mixed source's divergence (near), the space potential particles'
-coefficient at the deficient rows (full rows of the surface layer, taken as 10 % of the
-rows), the assembly (full rows, the slots written, moved to CSR), the gradient (near), the
+coefficient (the full rows of the particles that take one, their share counted from the
+run's last step), the assembly (full rows, the slots written, moved to CSR), the gradient (near), the
 solver's V-cycle (two smoothing passes over the finest matrix, the restriction and
 prolongation, two passes over every coarser level) and CG's own product and vector
 updates per iteration, and the neighbour search per rebuild (the candidate slots written,
@@ -123,10 +123,11 @@ def main(argv=None) -> int:
                           sim.solver.smoother_radius_m)
     A, smoother = ppe.matrix, ppe.smoother
     nu, nnz, nnz_smooth = A.shape[0], A.indices.shape[0], smoother.indices.shape[0]
-    pre = sim.solver.preconditioner
-    levels_nnz = [M.indices.shape[0] + M.diag.shape[0] for M in pre.A[1:]] if pre is not None else []
-    levels_n = [M.diag.shape[0] for M in pre.A[1:]] if pre is not None else []
-    transfer = sum(P.indices.shape[0] for P in pre.P) + sum(R.indices.shape[0] for R in pre.R) if pre else 0
+    coarse = sim.solver.preconditioner.A[1:]
+    levels_nnz = [M.indices.shape[0] + M.diag.shape[0] for M in coarse]
+    levels_n = [M.diag.shape[0] for M in coarse]
+    transfer = sum(P.indices.shape[0] for P in (*sim.solver.preconditioner.P, *sim.solver.preconditioner.R))
+    spp_share = float((virtual.laplacian_a > 0).mean()) if virtual is not None else 0.0
     rebuilds = sim.nlist.builds / max(steps, 1)
     candidates = 25 * full / (np.pi * (sim.nlist.radius_m / sim.nlist.search_cell_m) ** 2) if full else 0
 
@@ -137,9 +138,9 @@ def main(argv=None) -> int:
         # the displacement check of every ensure (positions and their copy, five a step)
         "search": rebuilds * (8 * candidates + 8 * (full + near)) + 5 * 4 * vec,
         # near passes: strain, regulariser, number density, divergence, gradient; full passes:
-        # viscous, the surface layer's space potential; each reads its rows and positions
-        # (two values) and writes about two values a particle
-        "kernels": 5 * 4 * near + 1.1 * 4 * full + 7 * 4 * vec,
+        # viscous, the space potential's rows; each reads its rows and positions (two values)
+        # and writes about two values a particle
+        "kernels": 5 * 4 * near + (1 + spp_share) * 4 * full + 7 * 4 * vec,
         # the full rows read, every entry's column and value written to its slot, then moved
         # (read, write) to CSR; the diagonal, source and counts
         "assembly": 4 * full + 8 * nnz + 16 * nnz + 6 * B * nu,
@@ -173,9 +174,10 @@ def main(argv=None) -> int:
                      "ms_at_memory_bw": at_memory, "times_cache_bound": ms / at_cache})
     print(f"on {threads} thread{'s' if threads > 1 else ''}: triad {cache_bw:.1f} GB/s in cache "
           f"({CACHE_BYTES / 1e6:.0f} MB), {memory_bw:.1f} GB/s from memory ({MEMORY_BYTES / 1e6:.0f} MB); "
-          f"dependent multiply-adds {compute:.2f} G/s")
+          f"multiply-adds {compute:.2f} G/s")
     print(f"{name} {' '.join(overrides)} to {end} s: {n} particles, {steps} steps, {full / n:.1f} list and "
-          f"{near / n:.1f} near pairs a particle, {nnz / nu:.1f} matrix entries a row ({nnz_smooth / nu:.1f} in the "
+          f"{near / n:.1f} near pairs a particle, {100 * spp_share:.0f} % of the particles with a space potential "
+          f"coefficient, {nnz / nu:.1f} matrix entries a row ({nnz_smooth / nu:.1f} in the "
           f"smoother), coarse levels {levels_n}, {iterations:.1f} CG iterations, {rebuilds:.2f} list rebuilds a step")
     print(f"{'phase':10s} | {'ms/step':>8s} | {'MB/step':>8s} | {'ms at cache bw':>14s} | {'ms at memory bw':>15s} | "
           f"{'x cache bound':>13s}")

@@ -4,8 +4,8 @@
 Runs the case (by default the reference dam break, d = 2.5 mm) for a few steps to compile
 and settle, then N steps under cProfile, and prints each numba kernel's time a step (its
 calls' own time: a kernel is one call that does not return to Python) and the solver's
-parts: the AMG hierarchy's build, the V-cycle (its smoothing, restriction, prolongation and
-coarse solve), CG's own products and vector updates. Under the profiler a step runs a little
+parts: the AMG hierarchy's build, the V-cycle's smoothing and its restriction and
+prolongation, CG's own products and vector updates. Under the profiler a step runs a little
 slower than alone (about a microsecond a call, some thousand calls a step).
 """
 from __future__ import annotations

@@ -645,9 +645,10 @@ def test_a_contact_log_resumed_from_its_checkpoint_state_writes_what_a_straight_
 def test_a_floe_under_a_plates_corner_is_pushed_out_through_the_underside_not_the_face():
     """A floe whose top has come 3.5 mm up into the plate's underside right at its corner
     (floe_at_plate, d = 1 cm: the plate's face at x = 1.5 m, its underside at 0.43 m; the
-    floe's top-row particle 2 mm past the corner particle's x, which is its nearest wall
-    particle): the contact pushes it back down through the underside by the overlap, not 1 cm
-    upstream through the face, which it is not behind (kernels/contact.nearest_obstacle)."""
+    floe's top-row particle at x = 1.502 m, 2 mm past the face's plane, whose nearest wall
+    particle is the corner one, carrying the face's normal): the contact pushes it back down
+    through the underside by the overlap, not up to 1 cm upstream through the face, which it
+    is not in front of (kernels/contact.facing_normals)."""
     from mpsfloe.simulation import Simulation
     from mpsfloe.state import roles
     d = 0.01
@@ -658,7 +659,7 @@ def test_a_floe_under_a_plates_corner_is_pushed_out_through_the_underside_not_th
     b.centroid_m[0] = [1.537, 0.4135]          # its top at 0.4335, 3.5 mm into the underside
     b.place(s)
     corner = np.flatnonzero((s.solid == 1) & (np.hypot(s.pos_m[:, 0] - 1.505, s.pos_m[:, 1] - 0.435) < 1e-9))
-    assert corner.size == 1
+    assert corner.size == 1 and np.allclose(s.normal_m[corner[0]], [-1.0, 0.0])   # the face's normal
     top = s.pos_m[s.kind == BODY]
     assert np.isclose(top[:, 0].min(), 1.492) and np.isclose(top[:, 1].max(), 0.4285)
     sim.nlist.build(s.pos_m)

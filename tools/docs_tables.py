@@ -552,13 +552,18 @@ def draft_table() -> str:
     return "\n".join(lines) + "\n"
 
 
+def _under(row: dict) -> bool:
+    """A members.csv floe row went fully under the structure (ensemble.stats.submerged)."""
+    return row["submerged_at_s"] != "" and row["carried_over"] != "true"
+
+
 def paper_sequence(rows: list[dict]) -> dict[str, bool]:
     """Which parts of the seed paper's sequence (docs/seed_paper.md) one member of the six-floe
     row shows, from its members.csv rows (one a floe): every floe under; floe 1
     under-turning; floes 2 and 3 half-turning; floe 6 under before 4 and 5; floe 5 last,
     sliding."""
     floe = {int(r["body"]): r for r in rows}
-    under = {b: r["submerged_at_s"] != "" and r["carried_over"] != "true" for b, r in floe.items()}
+    under = {b: _under(r) for b, r in floe.items()}
     at = {b: float(floe[b]["submerged_at_s"]) for b in floe if under[b]}
     mode = {b: r["mode"] for b, r in floe.items()}
     return {"all six under": all(under.values()) and len(floe) == 6,
@@ -592,7 +597,7 @@ def row_table(res: dict, name: str = "channel_current") -> str:
     for pt in ens["points"]:
         u = next(iter(pt["values"].values()))
         mine = [rows for (p, _), rows in sorted(by_member.items()) if p == pt["point"]]
-        counts = [sum(r["submerged_at_s"] != "" and r["carried_over"] != "true" for r in rows) for rows in mine]
+        counts = [sum(_under(r) for r in rows) for rows in mine]
         a, pooled = pt["all_under"], pooled_under(pt)
         each = " / ".join(str(f["goes_under"]["count"]) for f in pt["floes"]) if pt["floes"] else "–"
         modes = {}
