@@ -596,6 +596,47 @@ def test_a_block_dropped_onto_a_face_gets_its_momentum_change_from_the_contact()
     assert events[-1]["end_s"] == pytest.approx(0.5)     # resting on the face at the end
 
 
+def _floe_dropped_on_the_plate(stage: str):
+    """The seed's floe (10 x 4 cm, s.g. 0.91) dropped from rest 5 cm above the dry top of
+    plate_at_rest's plate at d = 1 cm under body_model.contact_stage `stage`, to 0.2 s: the
+    impact's contact event, the floe's momentum change over the event's steps (the step
+    before its first to its last; gravity's impulse added back, in N s per metre), and its
+    vertical velocity before and after them."""
+    floe = 'bodies=[{name="floe", length_m=0.10, thickness_m=0.04, center_m=[0.5, 0.39], specific_gravity=0.91}]'
+    case, _ = load_case("plate_at_rest", ["time.end_time_s=0.2", "output.vtu=false", floe,
+                                          f'body_model.contact_stage="{stage}"'])
+    sim = Simulation(case)
+    t, v = [0.0], [0.0]
+    while sim.time_s < 0.2 - 1e-12:
+        sim.step()
+        t.append(sim.time_s)
+        v.append(sim.bodies.velocity_m_s[0, 1])
+    t, v = np.array(t), np.array(v)
+    impact = sim.contacts.final_rows(sim.particles, sim.time_s)[0]
+    first, last = np.searchsorted(t, impact["start_s"] - 1e-9), np.searchsorted(t, impact["end_s"] - 1e-9)
+    m = sim.bodies.mass_kg_per_m[0]
+    return impact, m * (v[last] - v[first - 1]) + m * 9.81 * (t[last] - t[first - 1]), v[first - 1], v[last]
+
+
+@pytest.mark.parametrize("stage, share", [("before_and_after_pressure", (0.95, 1.05)),
+                                          ("after_pressure", (0.3, 0.7))])
+def test_a_floe_dropped_on_the_plates_dry_top_gets_the_blow_from_the_contact(stage, share):
+    """With the contact also before the pressure solve (contact_stage
+    "before_and_after_pressure") the solve sees the floe at its contact distance and not
+    closing in, so the impact's contact event carries the floe's momentum change over its
+    steps within 5 % (measured 1.000): the floe arrives at 0.86 m/s (at least 0.8) and parts
+    at e = 0.2 times that or less. With the contact at the step's end only, the pressure of
+    the floe's own particles, which the solve sees pressed into the wall, takes part of the
+    blow in the same steps and the event carries 30-70 % of it (measured 61 %; the floe
+    comes in at 0.51 m/s, slowed in the step before by that pressure). Under either stage the
+    floe's particles' pressure slows it before the contact (by 12 % of its free fall's speed
+    under "before_and_after_pressure"; docs/validation.md)."""
+    impact, change, before_m_s, after_m_s = _floe_dropped_on_the_plate(stage)
+    assert share[0] <= impact["impulse_y_N_s_per_m"] / change <= share[1]
+    if stage == "before_and_after_pressure":
+        assert before_m_s < -0.8 and 0.0 < after_m_s <= 0.2 * -before_m_s and impact["steps"] <= 3
+
+
 def test_a_contact_log_resumed_from_its_checkpoint_state_writes_what_a_straight_one_does():
     """ContactLog.state() through JSON (the checkpoint's record) and restore(): an event open
     at the checkpoint goes on in the resumed log, which writes the same rows as the log that

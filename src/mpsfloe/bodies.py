@@ -155,7 +155,7 @@ class RigidBodies(Component):
         self._impulse = np.zeros((self.count, 2))
         self._angular_impulse = np.zeros(self.count)
         self._impulse_time = 0.0
-        self.step_contacts: dict[tuple[int, int], np.ndarray] = {}   # the last contact resolution's
+        self.step_contacts: dict[tuple[int, int], np.ndarray] = {}   # the contact impulses since the log took them
 
     @property
     def gone(self) -> np.ndarray:
@@ -190,6 +190,8 @@ class RigidBodies(Component):
         self._k = s.body[self._sel]
         self._pos0 = s.pos_m[self._sel].copy()
         self._arms = self._pos0 - body_means(self._pos0, self._k, self.count)[self._k]
+        self._contact_dv = np.zeros_like(self.velocity_m_s)   # the provisional contact's velocity changes
+        self._contact_dw = np.zeros_like(self.omega_rad_s)
 
     def project(self, s, dt_s: float, final: bool) -> None:
         """Project every body's particles onto rigid motion (eqs. 6-9) and place them.
@@ -220,16 +222,20 @@ class RigidBodies(Component):
             self._arms = q  # the velocities are now rigid about these arms
         s.pos_m[sel] = new_pos
         s.vel_m_s[sel] = u
-        if final:
+        if not final:
+            self._provisional = (new_centroid, new_angle, T, omega)
+        else:
             gone = self.gone        # no particles: keep the state it left with
             new_centroid[gone], new_angle[gone], T[gone], omega[gone] = self._c0[gone], self._a0[gone], 0.0, 0.0
             self.centroid_m = new_centroid
             self.angle_rad = new_angle
             self.velocity_m_s = T
             self.omega_rad_s = omega
-            # fluid force = m dV/dt - m g; fluid torque = I domega/dt (gravity has no torque)
-            self._impulse += self.mass_kg_per_m[:, None] * ((T + self._held_dv - self._v0) - self.gravity_m_s2 * dt_s)
-            self._angular_impulse += self.inertia_kg_m * (omega + self._held_dw - self._w0)
+            # fluid force = m dV/dt - m g; fluid torque = I domega/dt (gravity has no torque),
+            # less what a contact before the pressure solve gave
+            self._impulse += self.mass_kg_per_m[:, None] * ((T + self._held_dv - self._v0 - self._contact_dv)
+                                                            - self.gravity_m_s2 * dt_s)
+            self._angular_impulse += self.inertia_kg_m * (omega + self._held_dw - self._w0 - self._contact_dw)
             self._impulse[gone], self._angular_impulse[gone] = 0.0, 0.0
             self._impulse_time += dt_s
 
@@ -245,10 +251,43 @@ class RigidBodies(Component):
             return 0.5 * self._v0, 0.5 * self._w0
         return 0.5 * (self._v0 + T), 0.5 * (self._w0 + omega)
 
+    def resolve_provisional_contacts(self, s, role, ptr, idx, contact_m: float, restitution: float,
+                                     friction: float, slide_dt_s: float, dt_s: float) -> int:
+        """Body contact on the provisional rigid state that project(final=False) left (the
+        step's contact_stage "before_and_after_pressure"): resolve_contacts on it, so the
+        pressure solve sees the bodies at their contact distance and moving apart or at rest
+        instead of closing in, and the blow is the contact's. What the contact changed goes
+        on into the final projection: its velocity changes are in the particles' velocities
+        (and left out of the fluid force), and the step's start is moved so that the final
+        projection carries each body on from where the contact put it, by the velocity the
+        pressure adds: the final centroid is c_contact + (V_move(V_end) - V_move(V_contact)) dt
+        (V_move: moving_velocities). Returns the contact points resolved."""
+        committed = self.centroid_m, self.angle_rad, self.velocity_m_s, self.omega_rad_s
+        c, a, T, w = (x.copy() for x in self._provisional)
+        self.centroid_m, self.angle_rad, self.velocity_m_s, self.omega_rad_s = c, a, T, w
+        try:
+            found = self.resolve_contacts(s, role, ptr, idx, contact_m, restitution, friction, slide_dt_s)
+            self._contact_dv = self.velocity_m_s - self._provisional[2]
+            self._contact_dw = self.omega_rad_s - self._provisional[3]
+            T_move, w_move = self.moving_velocities(self.velocity_m_s, self.omega_rad_s, final=True)
+            live = ~self.gone      # a body that left keeps the state it left with
+            self._contact_dv[~live], self._contact_dw[~live] = 0.0, 0.0
+            self._c0[live] = (self.centroid_m - T_move * dt_s)[live]
+            self._a0[live] = (self.angle_rad - w_move * dt_s)[live]
+            if self.seed_update:   # eq. 10 from the contact's particle positions
+                q = self._arms
+                tangent = np.column_stack([-q[:, 1], q[:, 0]])
+                self._pos0 = s.pos_m[self._sel] - (T_move[self._k] + w_move[self._k, None] * tangent) * dt_s
+        finally:
+            self.centroid_m, self.angle_rad, self.velocity_m_s, self.omega_rad_s = committed
+        return found
+
     def resolve_contacts(self, s, role, ptr, idx, contact_m: float, restitution: float,
                          friction: float = 0.0, slide_dt_s: float = 0.0, iterations: int = 10,
                          rounds: int = 3) -> int:
-        """Body-level contact (after the step's final projection). Every obstacle is its
+        """Body-level contact (after the step's final projection, and before the pressure
+        solve too under contact_stage "before_and_after_pressure":
+        resolve_provisional_contacts). Every obstacle is its
         own contact: another body, or one face of a wall solid (the solid's index and
         its face normal in 45-degree sectors, so a floe in the plate's corner touches its
         face and its underside as two contacts). A body particle touches a wall when its
@@ -277,10 +316,9 @@ class RigidBodies(Component):
         (projected Gauss-Seidel, _sweep), then the particles are placed on the new rigid state.
         Contacts are searched again on the moved bodies, up to `rounds` times, while some
         point is still closer than 0.95 contact_m. Returns the contact points resolved;
-        step_contacts then holds the impulse of every pair in touch (_log_impulse): (x, y,
-        normal) in N s per metre of width."""
+        the impulse of every pair in touch is added to step_contacts (_log_impulse): (x, y,
+        normal) in N s per metre of width, until the contact log takes them."""
         found = 0
-        self.step_contacts = {}
         self._push_left_m = np.full(self.count, contact_m)   # the positional correction left this step
         search_m = math.hypot(contact_m, self.spacing_m)   # a face's touching particle may sit between two
         for _ in range(rounds):   # the moved bodies may touch at new points: find them again

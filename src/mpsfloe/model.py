@@ -38,6 +38,7 @@ class Model:
     contact_distance_m: float = 0.0
     contact_restitution: float = 0.2
     contact_friction: float = 0.0     # Coulomb's mu between bodies and between a body and a wall
+    contact_before_pressure: bool = False   # also on the provisional rigid state, before the PPE
     half_drift: bool = False          # time.integrator = "verlet": the PPE at the half-step positions
 
     @classmethod
@@ -61,6 +62,7 @@ class Model:
             contact_distance_m=case.body_model.contact_distance_d * d,
             contact_restitution=case.body_model.contact_restitution,
             contact_friction=case.body_model.contact_friction,
+            contact_before_pressure=case.body_model.contact_stage == "before_and_after_pressure",
             half_drift=case.time.integrator == "verlet",
         )
 

@@ -4,6 +4,7 @@
        (time.integrator = "verlet": r* = r + dt/2 u, the half drift, first)
     2. regulariser (the reference code's collision of close pairs),
        then bodies projected onto rigid motion                             (eqs. 6-10)
+       (body_model.contact_stage = "before_and_after_pressure": and their contact)
     3. number density n* at r* (eq. 5) and the free surface (flagged, or its
        space potential particles)
     4. pressure Poisson equation: the source and Laplacian stages, solved   (eq. 3)
@@ -104,6 +105,11 @@ def advance(s: Particles, scheme: Scheme, model: Model, nlist: NeighborList,
     scheme.regulariser.apply(s, role, nlist, dt_s)
     if has_bodies:
         bodies.project(s, dt_s, final=False)
+        if model.body_contact and model.contact_before_pressure:
+            nlist.ensure(s.pos_m)
+            bodies.resolve_provisional_contacts(s, role, nlist.ptr, nlist.idx, model.contact_distance_m,
+                                                model.contact_restitution, model.contact_friction,
+                                                model.position_weight * dt_s, dt_s)
 
     # 3. number density and free surface at r*
     nlist.ensure(s.pos_m)

@@ -427,13 +427,18 @@ class BodiesCfg(Strict):
     (bodies.RigidBodies.resolve_contacts) at contact_distance_d spacings between the
     particles of two bodies or a body and a wall; "particles" leaves contact to the
     pressure and the particle collision model alone (the seed). contact_friction: Coulomb's
-    coefficient mu between bodies and between a body and a wall (0: frictionless)."""
+    coefficient mu between bodies and between a body and a wall (0: frictionless).
+    contact_stage: "after_pressure" resolves the rigid contact once, at the step's end;
+    "before_and_after_pressure" also on the bodies' provisional rigid state before the
+    pressure solve, so the PPE sees the bodies apart and a blow is taken by the contact
+    (logged in contacts.csv), not by the pressure of the bodies' own particles (step.py)."""
     rigid_update: Literal["rotate", "seed"] = "rotate"
     fluid_clearance_d: Annotated[float, Field(strict=True, gt=0, le=2)] = 0.75
     contact: Literal["rigid", "particles"] = "rigid"
     contact_distance_d: Annotated[float, Field(strict=True, gt=0, le=2)] = 1.0
     contact_restitution: Annotated[float, Field(strict=True, ge=0, le=1)] = 0.2
     contact_friction: Annotated[float, Field(strict=True, ge=0, le=2, allow_inf_nan=False)] = 0.0
+    contact_stage: Literal["after_pressure", "before_and_after_pressure"] = "after_pressure"
 
 
 class WavemakerCfg(Strict):
