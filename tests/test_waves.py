@@ -799,8 +799,10 @@ def test_the_calibration_loop_finds_the_paddle_height(tmp_path, monkeypatch):
     target response that is nonlinear in the paddle height is met within the tolerance in
     at most the allowed runs, with the bodies left out and the window long enough for
     the crest; the record, case.json's paddle height and report_target after the main
-    run agree. A target beyond reach is capped at the breaking height, with a warning
-    that gives the height the cap reaches."""
+    run agree. A target beyond reach is capped at the paddle's bound (for a single wave
+    above the breaking height at the paddle: wave_target.paddle_height_bound_m), with a
+    warning that gives the height the cap reaches; a paddle whose higher wave reads lower
+    at the target (it breaks) stops the loop."""
     import json
     import mpsfloe.simulation
     from mpsfloe.config import load_case
@@ -826,12 +828,21 @@ def test_the_calibration_loop_finds_the_paddle_height(tmp_path, monkeypatch):
     too_high, _ = load_case("solitary_wave", ["wavemaker.target_x_m=2.0", "wavemaker.height_m=0.06",
                                               "particles.spacing_m=0.02"])
     lines = []
-    monkeypatch.setattr(_StubRun, "response", staticmethod(lambda p: 0.2 * p))      # a lossy tank
+    monkeypatch.setattr(_StubRun, "response", staticmethod(lambda p: 0.1 * p))      # a lossy tank
     capped, record = find_paddle_height(too_high, tmp_path / "x", say=lines.append)
-    assert capped.wavemaker.paddle_height_m == pytest.approx(record["breaking_height_at_paddle_m"])
-    assert "breaking limit" in record["warning"] and any(line.startswith("warning") for line in lines)
-    assert record["measured_m"] == pytest.approx(0.2 * record["breaking_height_at_paddle_m"], abs=1e-3)
+    # a single wave may be asked past the breaking limit at the paddle, up to its bound:
+    # here twice the depth (the stroke, 0.65 m, stays far short of the target)
+    assert record["paddle_height_bound_m"] == pytest.approx(0.4)
+    assert record["breaking_height_at_paddle_m"] < 0.4
+    assert capped.wavemaker.paddle_height_m == pytest.approx(0.4)
+    assert "reached its bound (0.4000 m: twice the depth" in record["warning"]
+    assert any(line.startswith("warning") for line in lines)
+    assert record["measured_m"] == pytest.approx(0.04, abs=1e-3)
     assert f"{record['measured_m']:.4f} m there" in record["warning"]
+    monkeypatch.setattr(_StubRun, "response", staticmethod(lambda p: 0.5 * p if p < 0.08 else 0.08 - 0.5 * p))
+    broken, record = find_paddle_height(too_high, tmp_path / "z", say=lines.append)   # breaks past 0.08 m
+    assert record["breaks_at_the_paddle"] and "a higher paddle made a lower wave" in record["warning"]
+    assert broken.wavemaker.paddle_height_m == pytest.approx(0.06) and len(record["runs"]) == 2
     shoaled, record = find_paddle_height(too_high.model_copy(update={"wavemaker": too_high.wavemaker.model_copy(
         update={"target_method": "shoaling", "height_m": 0.2})}), tmp_path / "y", say=lines.append)
     assert record["runs"] == [] and "breaks at the paddle" in record["warning"]

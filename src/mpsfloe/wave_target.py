@@ -20,8 +20,12 @@ makes H_t there, found before the run starts:
   periods of the record rebuilt from its first three harmonics (eq. T3 below; the first
   harmonic alone would read 2.3 % below the height of the wave_flume's steep wave).
 
-H_p never goes beyond the breaking limit at the paddle (waves.breaking_warning); a
-target that needs more gets a warning with the height that can be had there. The run
+H_p is bounded (paddle_height_bound_m): for a regular train by the breaking limit at the
+paddle (waves.breaking_warning), and so for any wave under "shoaling"; a calibrated single
+wave may be asked higher than can stand at the paddle, as long as the paddle's face stays
+short of the target, since a paddle law's single wave loses height as it forms (the
+height measured at the target says whether it breaks). A target that needs more than the
+bound gets a warning with the height that can be had there. The run
 records what was found in RUN_DIR/wave_target.json and case.json
 (`wavemaker.paddle_height_m`, so a resumed run does not calibrate again), and after the
 run the height its target gauge measured in summary.json (`wave_target`).
@@ -43,6 +47,7 @@ from mpsfloe.state import FLUID
 HARMONIC_PERIODS = 3        # regular waves: the height over this many periods (T3)
 CREST_AVERAGE_S = 0.1       # single waves: the crest of the record averaged over this long
 CREST_MARGIN_S = 0.3        # single waves: the window ends this long after the crest's expected arrival
+TARGET_CLEARANCE_D = 5      # single waves: the paddle's face stays this many spacings short of the target
 
 
 def still_depth_m(fluid_pos_m: np.ndarray, x_m, spacing_m: float) -> np.ndarray:
@@ -116,6 +121,36 @@ def breaking_height_m(case: Case, g_m_s2: float) -> float:
         k = waves.linear_wavenumber(w.period_s, w.depth_m, g_m_s2)
         limit = min(limit, waves.MICHE_STEEPNESS * math.tanh(k * w.depth_m) * 2.0 * math.pi / k)
     return 0.99 * limit
+
+
+def paddle_height_bound_m(case: Case, g_m_s2: float) -> tuple[float, str]:
+    """The largest paddle height a run may ask for, and what sets it. A regular train, or
+    any wave under target_method "shoaling": breaking_height_m (a train steeper than Miche's
+    limit breaks at the paddle whatever drives it; shoaling has no run to tell). A single
+    wave under "calibration": the height whose paddle stroke leaves its face
+    TARGET_CLEARANCE_D spacings short of the target (the gauge must stay in the water in
+    front of the paddle while it measures), found by bisection (the stroke grows with the
+    height), at most twice the depth at the paddle. A paddle law's single wave loses height
+    as it forms: Goring's law asked for a H/h = 0.74 crest made 76 % of it at the slope's
+    toe of tank_plunging at d = 1 cm, and asked for H/h = 0.95, 96 % (docs/validation.md);
+    so the asked height may exceed what can stand at the paddle, and the height measured
+    at the target says whether the made wave breaks."""
+    from mpsfloe.boundaries import paddle_motion
+    w = case.wavemaker
+    if w.wave == "regular" or w.target_method == "shoaling":
+        return breaking_height_m(case, g_m_s2), "the breaking limit at the paddle"
+    room = w.target_x_m - w.x_m - TARGET_CLEARANCE_D * case.particles.spacing_m
+
+    def reach(height_m: float) -> float:
+        return float(np.max(paddle_motion(w.model_copy(update={"paddle_height_m": height_m}), g_m_s2).displacement_m))
+
+    low, high = 0.0, 2.0 * w.depth_m
+    if reach(high) <= room:
+        return high, "twice the depth at the paddle"
+    for _ in range(40):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if reach(mid) <= room else (low, mid)
+    return low, f"the paddle's stroke, which must leave its face {TARGET_CLEARANCE_D} spacings short of the target"
 
 
 def _depth_at_target(case: Case, fluid_pos_m: np.ndarray) -> float:
@@ -228,11 +263,12 @@ def find_paddle_height(case: Case, run_dir: Path, say=print, progress: bool = Fa
     period = _wave_period(case)
     regular = w.wave == "regular"
     ks = shoaling_coefficient(w.depth_m, depth_target, period, g)
-    limit = breaking_height_m(case, g)
+    limit, bounded_by = paddle_height_bound_m(case, g)
     travel = _travel_time_s(fluid, w.x_m, w.target_x_m, d, g, period, regular)
     record = {"target_x_m": w.target_x_m, "target_height_m": w.height_m, "method": w.target_method,
               "depth_paddle_m": w.depth_m, "depth_target_m": depth_target, "shoaling_coefficient": ks,
-              "breaking_height_at_paddle_m": limit, "runs": [], "warning": None,
+              "breaking_height_at_paddle_m": breaking_height_m(case, g), "paddle_height_bound_m": limit,
+              "paddle_height_bounded_by": bounded_by, "runs": [], "warning": None,
               "breaking_at_target": breaking_at_target(w.height_m, depth_target)}
     if record["breaking_at_target"]:
         say(f"warning: wave target: {record['breaking_at_target']}")
@@ -248,8 +284,12 @@ def find_paddle_height(case: Case, run_dir: Path, say=print, progress: bool = Fa
                                    "wall_s": time.perf_counter() - t0})
             say(f"wave target: calibration run {n + 1} of at most {w.calibration_runs}: paddle height "
                 f"{paddle:.4f} m -> {measured:.4f} m at x = {w.target_x_m:g} m (asked {w.height_m:g} m)")
-            if abs(measured / w.height_m - 1.0) <= w.calibration_tolerance or measured <= 0.0 or (
+            runs = record["runs"]
+            breaks = len(runs) > 1 and runs[-1]["paddle_height_m"] > runs[-2]["paddle_height_m"] and \
+                runs[-1]["measured_m"] < runs[-2]["measured_m"]    # more stroke, a lower wave: it breaks
+            if abs(measured / w.height_m - 1.0) <= w.calibration_tolerance or measured <= 0.0 or breaks or (
                     paddle >= limit and measured < w.height_m):
+                record["breaks_at_the_paddle"] = breaks
                 break
             paddle = min(next_paddle_height(record["runs"], w.height_m), limit)
         best = min(record["runs"], key=lambda r: abs(r["measured_m"] / w.height_m - 1.0))
@@ -262,7 +302,8 @@ def find_paddle_height(case: Case, run_dir: Path, say=print, progress: bool = Fa
                              f"breaks at the paddle (limit {limit:.4f} m there); the paddle makes {limit:.4f} m, "
                              f"which linear shoaling brings to {limit * ks:.4f} m at the target")
     elif w.target_method == "calibration" and not record["within_tolerance"]:
-        why = (f"the paddle reached the breaking limit there ({limit:.4f} m)" if capped else
+        why = ("a higher paddle made a lower wave there (it breaks on the way)" if record.get("breaks_at_the_paddle")
+               else f"the paddle reached its bound ({limit:.4f} m: {bounded_by})" if capped else
                f"in {len(record['runs'])} calibration runs (more with wavemaker.calibration_runs)")
         record["warning"] = (f"the asked height {w.height_m:g} m at x = {w.target_x_m:g} m is not reached: "
                              f"{why}; the closest, {record['measured_m']:.4f} m there, comes from a paddle "
