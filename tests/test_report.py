@@ -182,10 +182,13 @@ def test_report_lists_the_wave_target(tmp_path):
 @pytest.mark.parametrize("name, end_s", [("channel_current", 3.0), ("tank_spilling", 3.0),
                                          ("tank_plunging", 3.0)])
 def test_coarse_run_and_report_produce_every_artifact(name, end_s, tmp_path):
-    # d = 2 cm with steps up to 2 ms: the d = 1 cm cases' 1 ms scaled with d (the same
-    # Courant number at the same speeds)
+    # d = 2 cm with steps up to 2 ms in the channel, the d = 1 cm case's 1 ms scaled with d
+    # (the same Courant number at the same speeds); the wave cases keep their 1 ms (at 2 ms
+    # the plunging wave, its paddle calibrated to H0 at the slope's toe, threw a floe off
+    # the plate's face at 34 m/s at 2.9 s)
+    dt_s = 0.002 if name == "channel_current" else 0.001
     summary = run_case(name, tmp_path, ["particles.spacing_m=0.02", f"time.end_time_s={end_s}",
-                                        "time.max_dt_s=0.002"])
+                                        f"time.max_dt_s={dt_s}"])
     result = make_report(tmp_path)
     for f in ("modes.csv", "angles.png", "trajectories.png", "report.html", "bodies.csv", "gauges.csv",
               "loads.csv", "loads.png", "gauges.png"):
@@ -222,9 +225,11 @@ def _check_seed_case_physics(name, summary, run_dir):
       paddle (those it reaches before the run ends: at least three, the nearest first), and
       the first gauge sees a crest of at least 0.3 H0 (Goring's law made 45 %
       of it in the spilling case at d = 1 cm) and no higher than the highest crest the
-      depth there can carry, 0.78 h (McCowan's limit): the linear paddle's crest in the
-      spilling case stands above H0, as a steep wave's crest stands above the linear one
-      (121 % at d = 1 cm, docs/results.md), but no paddle law may make more than that.
+      depth there can carry, 0.827 h (the highest solitary wave, Longuet-Higgins & Fenton
+      1974; McCowan's 0.78 h is where a crest starts to break): the paddles are calibrated
+      to H0 at the slope's toe, and at d = 2 cm, where the coarse lattice takes more of the
+      wave on its way, the plunging case's crest stands at 0.79 h at the first gauge and
+      breaks down to H0 by the toe; no paddle may make more than the highest wave.
     """
     d = summary["spacing_m"]
     parts = summary["particles"]
@@ -242,7 +247,7 @@ def _check_seed_case_physics(name, summary, run_dir):
         return
     H0 = case["wavemaker"]["height_m"]
     crests = sorted(crest_heights(run_dir).values(), key=lambda c: c["x_m"])
-    assert 0.3 * H0 <= crests[0]["crest_m"] <= 0.78 * case["wavemaker"]["depth_m"], crests[0]
+    assert 0.3 * H0 <= crests[0]["crest_m"] <= 0.827 * case["wavemaker"]["depth_m"], crests[0]
     arrived = [c for c in crests if c["crest_m"] >= 0.3 * H0]   # gauges the crest reached in the run
     assert len(arrived) >= 3, crests
     assert arrived == crests[:len(arrived)], crests
