@@ -131,8 +131,8 @@ def paddle_height_bound_m(case: Case, g_m_s2: float) -> tuple[float, str]:
     TARGET_CLEARANCE_D spacings short of the target (the gauge must stay in the water in
     front of the paddle while it measures), found by bisection (the stroke grows with the
     height), at most twice the depth at the paddle. A paddle law's single wave loses height
-    as it forms: Goring's law asked for a H/h = 0.74 crest made 76 % of it at the slope's
-    toe of tank_plunging at d = 1 cm, and asked for H/h = 0.95, 96 % (docs/validation.md);
+    as it forms: Goring's law asked for a H/h = 0.74 crest made 74 % of it at the slope's
+    toe of tank_plunging at d = 1 cm, and asked for H/h = 1.03, 99 % (docs/seed_paper.md);
     so the asked height may exceed what can stand at the paddle, and the height measured
     at the target says whether the made wave breaks."""
     from mpsfloe.boundaries import paddle_motion
