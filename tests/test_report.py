@@ -113,10 +113,15 @@ def test_modes_over_the_passage_of_synthetic_records(tmp_path):
         # 8. pivots down at the face (its centroid 10 cm below the surface by 3.5 s) while it
         #    turns, and goes on turning under the plate to 180 degrees by 4.5 s
         (t, x_in, np.where(t > 2.0, 0.4336 - 0.1 * _ramp(t, 2.0, 3.0), 0.4336), 180.0 * _ramp(t, 1.5, 4.5)),
+        # 9. turned over upstream (diving under the floes in front of it), it comes to the face
+        #    8 cm below the surface, its top 6 cm under the underside, and passes beneath
+        #    without touching the plate: sliding (its rotation over the passage is the wobble)
+        (t, x_in, 0.37 + 0 * t, 180.0 + 5.0 * np.sin(2 * np.pi * t)),
     ]
     results, st = analyse(synthetic_run(tmp_path, floes))
     assert [r.mode for r in results] == ["under-turning", "half-turning", "sliding", "not submerged",
-                                         "carried over", "not submerged", "half-turning", "under-turning"]
+                                         "carried over", "not submerged", "half-turning", "under-turning",
+                                         "sliding"]
     r1 = results[0]
     assert r1.passage_start_s == pytest.approx(1.13, abs=0.011)
     # the roll goes on after the centroid passes the face at 72 degrees (2.5 s) until the floe
@@ -135,7 +140,11 @@ def test_modes_over_the_passage_of_synthetic_records(tmp_path):
     assert math.isnan(results[5].submerged_at_s) and results[5].passage_end_s > 4.0
     assert results[4].carried_over and math.isnan(results[4].submerged_at_s)
     order = {r.body: r.order for r in results}
-    assert sorted(order[b] for b in (1, 2, 3, 7, 8)) == [1, 2, 3, 4, 5] and order[4] == order[5] == order[6] == 0
+    assert sorted(order[b] for b in (1, 2, 3, 7, 8, 9)) == [1, 2, 3, 4, 5, 6] and order[4] == order[5] == order[6] == 0
+    r9 = results[8]
+    # (its wobble tips a corner up to 0.1 cm ahead of a level floe's, 0.03 s at 4 cm/s)
+    assert r9.passage_start_s == pytest.approx(1.13, abs=0.03) and abs(r9.peak_angle_deg) <= 10.0   # the wobble
+    assert r9.submerged_at_s == pytest.approx(3.63, abs=0.03)      # its last particle past the face
     assert results[3].net_dx_m == pytest.approx(0.0)
 
 

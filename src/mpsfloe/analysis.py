@@ -7,8 +7,10 @@ from the case's [analysis] section; the flow runs towards +x when flow_direction
 * rotation: the body's angle from horizontal, counterclockwise positive, unwrapped (bodies.csv);
 * outline: the body's extreme particle centres, placed at each record by its centroid and angle;
 * passage start: the first record at which the floe's leading point is within one spacing of
-  the structure's face (upstream of it or past it) with its vertical extent overlapping the
-  face's (one spacing of slack above and below);
+  the structure's face (upstream of it or past it) and its lowest point no higher than one
+  spacing above the structure's top: a floe at the face, or one that comes to it below the
+  underside (having dived under the floes in front of it) and passes beneath without
+  touching it;
 * fully under (submerged at): the first record in the passage at which every particle of the
   floe is past the face and below the underside;
 * carried over: the centroid reached the shore side, beyond the plate's far end, before the
@@ -159,8 +161,7 @@ def find_passage(t_s, x_m, y_m, angle_deg, points_m: np.ndarray, st: Structure, 
     """The floe's passage at the structure (module docstring) from its centroid and angle records."""
     xs, ys = outline_at(points_m, x_m, y_m, angle_deg)
     past = st.past_face_m(xs)
-    at_face = ((past.max(axis=1) >= -spacing_m) & (ys.min(axis=1) <= st.top_m + spacing_m)
-               & (ys.max(axis=1) >= st.underside_m - spacing_m))
+    at_face = (past.max(axis=1) >= -spacing_m) & (ys.min(axis=1) <= st.top_m + spacing_m)
     if not at_face.any():
         return Passage(-1, -1, False, False)
     start = int(np.argmax(at_face))
