@@ -268,7 +268,7 @@ def find_paddle_height(case: Case, run_dir: Path, say=print, progress: bool = Fa
     record = {"target_x_m": w.target_x_m, "target_height_m": w.height_m, "method": w.target_method,
               "depth_paddle_m": w.depth_m, "depth_target_m": depth_target, "shoaling_coefficient": ks,
               "breaking_height_at_paddle_m": breaking_height_m(case, g), "paddle_height_bound_m": limit,
-              "paddle_height_bounded_by": bounded_by, "runs": [], "warning": None,
+              "paddle_height_bounded_by": bounded_by, "runs": [], "breaks_at_the_paddle": False, "warning": None,
               "breaking_at_target": breaking_at_target(w.height_m, depth_target)}
     if record["breaking_at_target"]:
         say(f"warning: wave target: {record['breaking_at_target']}")
@@ -302,7 +302,7 @@ def find_paddle_height(case: Case, run_dir: Path, say=print, progress: bool = Fa
                              f"breaks at the paddle (limit {limit:.4f} m there); the paddle makes {limit:.4f} m, "
                              f"which linear shoaling brings to {limit * ks:.4f} m at the target")
     elif w.target_method == "calibration" and not record["within_tolerance"]:
-        why = ("a higher paddle made a lower wave there (it breaks on the way)" if record.get("breaks_at_the_paddle")
+        why = ("a higher paddle made a lower wave there (it breaks on the way)" if record["breaks_at_the_paddle"]
                else f"the paddle reached its bound ({limit:.4f} m: {bounded_by})" if capped else
                f"in {len(record['runs'])} calibration runs (more with wavemaker.calibration_runs)")
         record["warning"] = (f"the asked height {w.height_m:g} m at x = {w.target_x_m:g} m is not reached: "
