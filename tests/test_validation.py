@@ -333,6 +333,22 @@ def test_dam_break_impact_pressure_rises_plateaus_and_decays(impact):
     assert 0.2 * 1000 * 9.81 * 0.5 < w["0.7-1"] < 1000 * 9.81 * 0.5   # the plateau: a fraction of rho g 2L
 
 
+def test_dam_break_far_wall_load_closes_the_momentum_balance_as_d_shrinks(impact):
+    """Issue 42: the far wall's force (loads.py: its face pressures) against the momentum
+    balance of the water beyond x = 0.9 m (the flux of p + rho u^2 through that section less
+    the change of the water's momentum beyond it), as impulses over 0.3-1.0 s. The wall reads
+    high by an error of the discretisation, which halves with d (measured 1.182, 1.119 and
+    1.063 at d = 2, 1 and 0.5 cm; 1.063 at 1 cm with the whole pressure in the split
+    gradient's momentum-conserving pair form: docs/validation.md). So: at d = 1 cm within
+    15 % of the balance, and its excess at most 0.8 times that at 2 cm (a wall load missing
+    a face, at the wrong depth or of the wrong sign does not converge)."""
+    from mpsfloe.validation import impact_summary, run_dam_break_impact
+    fine = impact["wall_over_momentum_balance"]["0.3-1"]
+    coarse = impact_summary(run_dam_break_impact(0.02, 1.0, 0.04))["wall_over_momentum_balance"]["0.3-1"]
+    assert abs(fine - 1.0) <= 0.15, (fine, coarse)
+    assert abs(fine - 1.0) <= 0.8 * abs(coarse - 1.0), (fine, coarse)
+
+
 def test_linear_paddle_theory_delivers_a_short_crest(tmp_path):
     """wavemaker.theory = "linear" (waves.py eq. L1): one crest of H = 3 cm, T = 0.6 s
     (kh = 2.28, far from a long wave) in the flat solitary_wave tank, d = 1 cm. Linear

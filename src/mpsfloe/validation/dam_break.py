@@ -1,4 +1,5 @@
-"""The dam break: the surge front against Martin & Moyce (1952), the fluid's energy and the far wall's impact pressure."""
+"""The dam break: the surge front against Martin & Moyce (1952), the fluid's energy, the far
+wall's impact pressure, and the far wall's force against the water's momentum balance."""
 from __future__ import annotations
 
 import math
@@ -64,6 +65,51 @@ class ImpactResult:
     kinetic_J_m: list = field(default_factory=list)     # per metre of width (2D)
     potential_J_m: list = field(default_factory=list)   # m g y, from the bed
     wall_pressure_Pa: list = field(default_factory=list)
+    wall_force_N_m: list = field(default_factory=list)    # the far wall's x-force (loads.py)
+    section_flux_N_m: list = field(default_factory=list)  # (p + rho u^2) through x = section_x_m
+    momentum_beyond_N_s_m: list = field(default_factory=list)   # the water's x-momentum beyond it
+    section_x_m: float = math.nan
+
+
+def far_wall_force_N_m(s, geometry, x_from_m: float, spacing_m: float, density_kg_m3: float,
+                       gravity_m_s2) -> float:
+    """The x-force per metre of width on the tank's face segments that face -x beyond
+    x_from_m (the far wall), as loads.csv computes a solid's load (loads.wall_load)."""
+    from mpsfloe.loads import FIRST_ROW_DEPTH_D, face_segments, wall_load
+    from mpsfloe.state import WALL
+    walls = np.flatnonzero((s.kind == WALL) & (s.pos_m[:, 0] > x_from_m))
+    first = walls[geometry.depth_at(s.pos_m[walls]) <= FIRST_ROW_DEPTH_D]
+    owner, normal = face_segments(geometry, s.pos_m[first])
+    far = normal[:, 0] < -0.5
+    j = first[owner[far]]
+    return wall_load(s.pos_m[j], s.pressure_Pa[j], normal[far], spacing_m, density_kg_m3, gravity_m_s2,
+                     (0.0, 0.0))[0]
+
+
+def section_momentum(s, x_m: float, spacing_m: float, density_kg_m3: float) -> tuple[float, float]:
+    """(the momentum flux through the vertical section x = x_m, the x-momentum of the water
+    beyond it), per metre of width: the flux sum (p + rho u_x^2) d over the fluid particles
+    within d / 2 of the section (each stands for a strip d high), the momentum sum rho d^2
+    u_x over those with x > x_m."""
+    f = s.kind == FLUID
+    x, u, p = s.pos_m[f, 0], s.vel_m_s[f, 0], s.pressure_Pa[f]
+    at = np.abs(x - x_m) < 0.5 * spacing_m
+    flux = float(((p[at] + density_kg_m3 * u[at] ** 2) * spacing_m).sum())
+    return flux, float(density_kg_m3 * spacing_m ** 2 * u[x > x_m].sum())
+
+
+def wall_over_momentum_balance(res: ImpactResult, t0_s: float, t1_s: float) -> float:
+    """The far wall's impulse over (t0, t1] against what the water beyond the section takes
+    from the wall by its momentum balance: the flux's impulse through the section less the
+    change of the momentum beyond it (no other x-force acts there: the bed's friction is
+    left out). 1 for a wall load that closes the balance."""
+    t = np.asarray(res.time_s)
+    dt = np.diff(t, prepend=t[0])
+    w = (t > t0_s) & (t <= t1_s)
+    first, last = np.flatnonzero(w)[[0, -1]]
+    m = np.asarray(res.momentum_beyond_N_s_m)
+    balance = (np.asarray(res.section_flux_N_m)[w] * dt[w]).sum() - (m[last] - m[first - 1])
+    return float((np.asarray(res.wall_force_N_m)[w] * dt[w]).sum() / balance)
 
 
 def fluid_energy_J_m(s, density_kg_m3: float, spacing_m: float, g_m_s2: float) -> tuple[float, float]:
@@ -77,14 +123,15 @@ def fluid_energy_J_m(s, density_kg_m3: float, spacing_m: float, g_m_s2: float) -
 
 def run_dam_break_impact(spacing_m: float = 0.01, end_time_s: float = 1.5, probe_y_m: float = 0.02,
                          overrides=()) -> ImpactResult:
-    """The built-in dam break (1 m tank) to end_time_s: the fluid's energy at every step and
-    the pressure at a probe on the far wall's face (x = 1 m, y = probe_y_m), kernel-weighted
-    over the fluid and wall particles within re (gauges.point_pressure)."""
+    """The built-in dam break (1 m tank) to end_time_s: at every step the fluid's energy, the
+    pressure at a probe on the far wall's face (x = 1 m, y = probe_y_m), kernel-weighted over
+    the fluid and wall particles within re (gauges.point_pressure), the far wall's force and
+    the momentum balance of the water beyond x = 0.9 m (wall_over_momentum_balance)."""
     from mpsfloe.gauges import point_pressure
     case, _ = load_case("dam_break", [f"particles.spacing_m={spacing_m}", *overrides])
     sim = Simulation(case, end_time_s=end_time_s)
-    res = ImpactResult(spacing_m=spacing_m, probe_y_m=probe_y_m)
     x_wall = case.domain.x_max_m
+    res = ImpactResult(spacing_m=spacing_m, probe_y_m=probe_y_m, section_x_m=x_wall - 0.1)
     rho, g = case.fluid.density_kg_m3, case.fluid.gravity_m_s2
 
     def observe(sim):
@@ -93,6 +140,11 @@ def run_dam_break_impact(spacing_m: float = 0.01, end_time_s: float = 1.5, probe
         res.kinetic_J_m.append(k)
         res.potential_J_m.append(p)
         res.wall_pressure_Pa.append(point_pressure(sim.particles, (x_wall, probe_y_m), sim.model.re_nd_m))
+        res.wall_force_N_m.append(far_wall_force_N_m(sim.particles, sim.geometry, x_wall - 0.5, spacing_m, rho,
+                                                     sim.model.gravity_m_s2))
+        flux, momentum = section_momentum(sim.particles, res.section_x_m, spacing_m, rho)
+        res.section_flux_N_m.append(flux)
+        res.momentum_beyond_N_s_m.append(momentum)
 
     observe(sim)
     sim.run(observe=observe)
@@ -172,7 +224,9 @@ def impact_summary(res: ImpactResult) -> dict:
             "arrival_s": arrival, "peak_Pa": float(np.nanmax(p)), "peak_s": float(t[np.nanargmax(p)]),
             "window_mean_Pa": {f"{a:g}-{b:g}": float(np.nanmean(p[(t >= a) & (t < b)])) for a, b in windows
                                if ((t >= a) & (t < b)).any()},
-            "roughness_Pa": roughness(t, p, 0.1, arrival if math.isfinite(arrival) else 0.0)}
+            "roughness_Pa": roughness(t, p, 0.1, arrival if math.isfinite(arrival) else 0.0),
+            "wall_over_momentum_balance": {f"{a:g}-{b:g}": wall_over_momentum_balance(res, a, b)
+                                           for a, b in [*windows[:3], (0.3, 1.0)] if t[-1] >= b}}
 
 
 def plot_impact(results: dict[str, ImpactResult], path: Path) -> None:
