@@ -141,6 +141,35 @@ def test_smoothed_aggregation_is_pyamgs_hierarchy():
                 assert abs(P - lv.P).max() < 1e-12
 
 
+@pytest.mark.parametrize("sort_rows", [False, True])
+def test_parallel_sparse_product_is_scipys_to_the_bit(sort_rows):
+    """kernels/sparse.spgemm, the hierarchy's products in parallel, gives scipy's product
+    exactly: the same values to the bit (the same sums in the same order), exact zeros
+    dropped as scipy drops them, each row's columns ascending with sort_rows (as scipy's
+    C = P^T (A P), converted from CSC, has them); on a random A with its rows' entries
+    shuffled (the sums' order is A's stored order) and a B with stored zeros."""
+    from mpsfloe.kernels.sparse import spgemm
+    rng = np.random.default_rng(3)
+    A = sp.random(300, 200, density=0.05, random_state=rng, format="csr")
+    B = sp.random(200, 150, density=0.05, random_state=rng, format="csr")
+    B.data = np.round(B.data * 4) - 2.0   # stored exact zeros among them: some entries of A B are 0
+    A.has_sorted_indices = False
+    perm = rng.permutation(A.indices.shape[0])   # each row's entries in a shuffled order
+    for i in range(A.shape[0]):
+        lo, hi = A.indptr[i], A.indptr[i + 1]
+        order = lo + np.argsort(perm[lo:hi])
+        A.indices[lo:hi], A.data[lo:hi] = A.indices[order].copy(), A.data[order].copy()
+    ref = A @ B
+    mine = spgemm(A, B, sort_rows=sort_rows, chunks=7)
+    assert mine.nnz == ref.nnz and not (mine.data == 0).any()
+    if sort_rows:
+        ref.sort_indices()
+        assert np.array_equal(mine.indptr, ref.indptr) and np.array_equal(mine.indices, ref.indices)
+        assert np.array_equal(mine.data, ref.data)
+    else:
+        assert abs(mine - ref).max() == 0.0
+
+
 def test_strength_threshold_cuts_the_iterations_on_an_mps_ppe():
     """On the sloshing box's PPE (1,482 unknowns, d = 1 cm) a strength threshold of 0.05
     (solver.amg_strength's default) aggregates along the nearest lattice neighbours and CG

@@ -46,7 +46,7 @@ from mpsfloe.kernels import FASTMATH
 from mpsfloe.kernels.operators import laplacian_coefficient
 from mpsfloe.kernels.sparse import (cg_direction, cg_step, csr_matvec, csr_matvec_add, dot, split_jacobi,
                                     split_matvec_dot, split_residual,
-                                    split_smooth_from_zero)
+                                    split_smooth_from_zero, spgemm)
 from mpsfloe.state import EXTRAPOLATED, FACING, UNKNOWN
 
 BEHIND_FACE_D = 1.5   # a particle this far (in d) behind a thin wall's face is on its other side
@@ -309,8 +309,8 @@ def smoothed_aggregation(A, strength: float, max_coarse: int = 400, omega: float
         T = sp.diags(candidate) @ aggregates @ sp.diags(1.0 / norm)
         candidate = norm
         weight = omega / np.asarray(abs(A).sum(axis=1)).ravel()
-        P = sp.csr_matrix(T - sp.diags(weight) @ (A @ T))
-        matrices.append(sp.csr_matrix(P.T @ (A @ P)))
+        P = sp.csr_matrix(T - sp.diags(weight) @ spgemm(A, sp.csr_matrix(T)))
+        matrices.append(spgemm(P.T.tocsr(), spgemm(A, P), sort_rows=True))
         prolongators.append(P)
     return matrices, prolongators
 

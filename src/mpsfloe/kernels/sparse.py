@@ -8,6 +8,7 @@ restrictions are plain CSR.
 Every kernel gives the same result, bit for bit, whatever NUMBA_NUM_THREADS: rows are
 independent, and the sums (dot, cg_step, split_matvec_dot) are taken over fixed blocks."""
 import numpy as np
+import scipy.sparse as sp
 from numba import njit, prange
 
 BLOCK = 2048   # entries per block of a sum: 12 blocks for the reference dam break
@@ -122,3 +123,96 @@ def cg_direction(beta, z, p):
     """p = z + beta p (in place): the next CG search direction."""
     for i in prange(p.shape[0]):
         p[i] = z[i] + beta * p[i]
+
+
+@njit(cache=True)
+def _insertion_sort_by_key(keys, vals, lo, hi):
+    """Sort keys[lo:hi] ascending in place, vals[lo:hi] with them."""
+    for k in range(lo + 1, hi):
+        key, val = keys[k], vals[k]
+        m = k - 1
+        while m >= lo and keys[m] > key:
+            keys[m + 1] = keys[m]
+            vals[m + 1] = vals[m]
+            m -= 1
+        keys[m + 1] = key
+        vals[m + 1] = val
+
+
+@njit(parallel=True, cache=True)
+def _spgemm_fill(a_ptr, a_idx, a_val, b_ptr, b_idx, b_val, n_col, bound, sort_rows, chunks, c_idx, c_val, counts):
+    """The rows of C = A B into their slots c_idx/c_val[bound[i]:] (their number into
+    counts[i]), a dense accumulator per chunk of rows. Entry c_ij = sum_k a_ik b_kj summed
+    in the order of row i's stored k, each product a_ik b_kj, the exact zeros dropped: the
+    arithmetic of scipy's csr_matmat (SMMP), so the values are its values to the bit."""
+    n = a_ptr.shape[0] - 1
+    size = (n + chunks - 1) // chunks
+    for c in prange(chunks):
+        sums = np.zeros(n_col)
+        seen = np.full(n_col, -1, np.int64)
+        for i in range(c * size, min(n, (c + 1) * size)):
+            lo = bound[i]
+            m = lo
+            for ka in range(a_ptr[i], a_ptr[i + 1]):
+                k = a_idx[ka]
+                v = a_val[ka]
+                for kb in range(b_ptr[k], b_ptr[k + 1]):
+                    j = b_idx[kb]
+                    sums[j] += v * b_val[kb]
+                    if seen[j] != i:
+                        seen[j] = i
+                        c_idx[m] = j
+                        m += 1
+            if sort_rows:
+                _insertion_sort_by_key(c_idx, c_val, lo, m)
+            out = lo
+            for q in range(lo, m):
+                j = c_idx[q]
+                if sums[j] != 0.0:
+                    c_idx[out] = j
+                    c_val[out] = sums[j]
+                    out += 1
+                sums[j] = 0.0
+            counts[i] = out - lo
+
+
+@njit(parallel=True, cache=True)
+def _row_bound(a_ptr, a_idx, b_ptr):
+    """An upper bound of each row's entries in A B: the sum of the lengths of the rows of B
+    that row i of A reaches."""
+    n = a_ptr.shape[0] - 1
+    out = np.zeros(n + 1, np.int64)
+    for i in prange(n):
+        s = 0
+        for ka in range(a_ptr[i], a_ptr[i + 1]):
+            k = a_idx[ka]
+            s += b_ptr[k + 1] - b_ptr[k]
+        out[i + 1] = s
+    return np.cumsum(out)
+
+
+@njit(parallel=True, cache=True)
+def _pack_rows(bound, counts, c_idx, c_val, ptr, idx, val):
+    for i in prange(counts.shape[0]):
+        a, b = ptr[i], ptr[i + 1]
+        idx[a:b] = c_idx[bound[i]:bound[i] + b - a]
+        val[a:b] = c_val[bound[i]:bound[i] + b - a]
+
+
+def spgemm(A, B, sort_rows: bool = False, chunks: int = 64):
+    """C = A B for scipy CSR matrices in double precision, in parallel over row chunks, with
+    scipy's arithmetic (_spgemm_fill: the same values, bit for bit); each row's columns in
+    ascending order with sort_rows, else in the order they first appear. Returns CSR."""
+    a_ptr, a_idx = A.indptr.astype(np.int64), A.indices.astype(np.int64)
+    b_ptr, b_idx = B.indptr.astype(np.int64), B.indices.astype(np.int64)
+    bound = _row_bound(a_ptr, a_idx, b_ptr)
+    c_idx = np.empty(bound[-1], np.int64)
+    c_val = np.empty(bound[-1])
+    counts = np.empty(A.shape[0], np.int64)
+    _spgemm_fill(a_ptr, a_idx, A.data.astype(np.float64), b_ptr, b_idx, B.data.astype(np.float64), B.shape[1],
+                 bound, sort_rows, min(chunks, max(A.shape[0], 1)), c_idx, c_val, counts)
+    ptr = np.zeros(A.shape[0] + 1, np.int64)
+    np.cumsum(counts, out=ptr[1:])
+    idx, val = np.empty(ptr[-1], np.int32), np.empty(ptr[-1])
+    _pack_rows(bound, counts, c_idx, c_val, ptr, idx, val)
+    return sp.csr_matrix((val, idx, ptr.astype(np.int32)), shape=(A.shape[0], B.shape[1]))
