@@ -584,3 +584,76 @@ def test_lattice_constants_are_those_of_the_arrangement_in_use():
     assert 4.0 / (sq_lam * d * d * sq_n0) * hex_sum == pytest.approx(4.0 * 1.0367, rel=1e-4)
     square, _ = load_case("hydrostatic", ['particles.arrangement="square"'])
     assert Model.from_case(square).n0_lap == pytest.approx(sq_n0)
+
+
+def _filter_lattice(d, nx, ny, arrangement="square"):
+    """A block of fluid particles on the square or the hexagonal arrangement (a = 1.072 d,
+    hexagonal_spacing_d) with its neighbour list; (pos, role, body, nl, the ideal n0 at 2.1 d)."""
+    from mpsfloe.kernels.operators import hexagonal_spacing_d
+    from mpsfloe.state import roles as role_of
+    if arrangement == "square":
+        i, j = np.meshgrid(np.arange(nx), np.arange(ny))
+        pos = np.column_stack([i.ravel(), j.ravel()]).astype(float) * d
+        n0 = lattice_constants(2.1)[0]
+    else:
+        a = hexagonal_spacing_d(2.1)
+        i, j = np.meshgrid(np.arange(nx), np.arange(ny))
+        pos = np.column_stack([((i + 0.5 * (j % 2)) * a).ravel(), (j * a * np.sqrt(3) / 2).ravel()]) * d
+        n0 = lattice_constants(2.1, "hexagonal", a)[0]
+    nl = NeighborList(pos.min(axis=0) - d, np.ptp(pos, axis=0) + 2 * d, 2.7 * d, 0.6 * d)
+    nl.build(pos)
+    kind = np.full(pos.shape[0], FLUID, np.int8)
+    return pos, role_of(kind), np.full(pos.shape[0], -1, np.int64), nl, n0
+
+
+def test_biharmonic_filter_damps_a_long_wave_as_its_symbol_says_and_keeps_momentum():
+    """The velocity filter (kernels/operators.biharmonic_filter_acceleration) on a plane
+    wave u = (sin k x, 0), 40 spacings long, over the hexagonal arrangement: at particles two
+    radii from every edge a = -(r / 4) S^2 u with S = sum_j (cos k x_j - 1) w_j / n0 the
+    operator's own symbol (to 1e-9), and S^2 within 3 % of the continuum (lambda k^2 / 4)^2
+    (the docstring's rate r (lambda k^2 / 8)^2, here 4e-5 r); on random velocities the
+    fluid's momentum is kept to round-off."""
+    from mpsfloe.kernels.operators import biharmonic_filter_acceleration, hexagonal_spacing_d
+    d, rate = 0.01, 200.0
+    pos, role, body, nl, n0 = _filter_lattice(d, 120, 40, "hexagonal")
+    k = 2 * np.pi / (40 * d)
+    vel = np.column_stack([np.sin(k * pos[:, 0]), np.zeros(pos.shape[0])])
+    acc = biharmonic_filter_acceleration(pos, vel, role, body, nl.near.ptr, nl.near.idx, 2.1 * d, n0, rate)
+    lo, hi = pos.min(axis=0) + 4.5 * d, pos.max(axis=0) - 4.5 * d
+    inner = np.all((pos > lo) & (pos < hi), axis=1) & (np.abs(vel[:, 0]) > 0.5)
+    c = int(np.flatnonzero(inner)[0])
+    r = pos - pos[c]
+    w = np.array([weight(x, 2.1 * d) for x in np.hypot(r[:, 0], r[:, 1])])
+    symbol = float(((np.cos(k * r[:, 0]) - 1.0) * w).sum() / n0)
+    assert np.allclose(acc[inner, 0], -(rate / 4) * symbol ** 2 * vel[inner, 0], rtol=1e-9, atol=1e-12)
+    assert np.abs(acc[inner, 1]).max() < 1e-9 * np.abs(acc[inner, 0]).max()
+    lam = lattice_constants(2.1, "hexagonal", hexagonal_spacing_d(2.1))[1] * d * d
+    assert symbol ** 2 == pytest.approx((lam * k * k / 4) ** 2, rel=0.03)
+    rng = np.random.default_rng(5)
+    vel = rng.normal(0.0, 0.01, pos.shape)
+    acc = biharmonic_filter_acceleration(pos, vel, role, body, nl.near.ptr, nl.near.idx, 2.1 * d, n0, rate)
+    assert np.abs(acc.sum(axis=0)).max() < 1e-12 * np.abs(acc).sum()
+
+
+def test_biharmonic_filter_damps_the_particle_scale_mode_at_most_at_its_rate():
+    """The checkerboard u = ((-1)^(i+j), 0) on the square lattice, the shortest mode: damped
+    (a = -c r u with 0 < c <= 1; c = 0.45 for w at re = 2.1 d, from S = -1.35), walls and a
+    body among the particles take no part (zero acceleration) and do not enter the fluid's
+    sums (a particle beside them is filtered as if they were absent)."""
+    from mpsfloe.kernels.operators import biharmonic_filter_acceleration
+    from mpsfloe.state import WALL, roles as role_of
+    d, rate = 0.01, 200.0
+    pos, role, body, nl, n0 = _filter_lattice(d, 30, 30)
+    i, j = np.rint(pos / d).astype(int).T
+    vel = np.column_stack([(-1.0) ** (i + j), np.zeros(pos.shape[0])])
+    acc = biharmonic_filter_acceleration(pos, vel, role, body, nl.near.ptr, nl.near.idx, 2.1 * d, n0, rate)
+    inner = (i >= 5) & (i < 25) & (j >= 5) & (j < 25)
+    c = -acc[inner, 0] / (rate * vel[inner, 0])
+    assert np.allclose(c, c[0], rtol=1e-9) and 0.0 < c[0] <= 1.0
+    assert c[0] == pytest.approx(0.45, abs=0.01)
+    kind = np.where(i < 3, WALL, FLUID).astype(np.int8)    # three columns of wall
+    body = np.where((i > 26) & (j > 26), 0, -1)             # and a body's corner
+    acc2 = biharmonic_filter_acceleration(pos, vel, role_of(kind), body, nl.near.ptr, nl.near.idx, 2.1 * d, n0,
+                                          rate)
+    assert not acc2[(kind == WALL) | (body >= 0)].any()
+    assert np.array_equal(acc2[inner & (i >= 8) & (i < 20) & (j < 20)], acc[inner & (i >= 8) & (i < 20) & (j < 20)])

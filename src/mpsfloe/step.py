@@ -1,6 +1,7 @@
 """ONE time step of the MPS method with floating bodies (seed section 2).
 
     1. explicit predictor: u* = u + dt (nu lap u + g),  r* = r + dt u*      (eq. 1)
+       (mps.velocity_filter = "biharmonic": and the particle-scale filter's acceleration)
        (time.integrator = "verlet": r* = r + dt/2 u, the half drift, first)
     2. regulariser (the reference code's collision of close pairs),
        then bodies projected onto rigid motion                             (eqs. 6-10)
@@ -96,7 +97,9 @@ def advance(s: Particles, scheme: Scheme, model: Model, nlist: NeighborList,
     # 1. explicit predictor: viscosity and gravity at r^n
     nlist.ensure(s.pos_m)
     timer.lap("search")
-    predict(s.vel_m_s, s.pos_m, scheme.predictor.acceleration(s, role, nlist), role, MOVES, dt_s, model.half_drift)
+    acc = scheme.predictor.acceleration(s, role, nlist)
+    scheme.filter.add_acceleration(acc, s, role, nlist)
+    predict(s.vel_m_s, s.pos_m, acc, role, MOVES, dt_s, model.half_drift)
     timer.lap("kernels")
 
     # 2. regulariser at r*, then the bodies back onto rigid motion

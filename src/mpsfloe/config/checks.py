@@ -114,6 +114,10 @@ def model_problem(case: Case) -> str | None:
         return "output.body_interval_s must be at most 0.01 s (100 samples per second)"
     if case.mps.radius_laplacian_d < case.mps.radius_number_density_d:
         return "mps.radius_laplacian_d must be at least mps.radius_number_density_d"
+    step_s = case.time.fixed_dt_s if case.time.fixed_dt_s is not None else case.time.max_dt_s
+    if case.mps.velocity_filter == "biharmonic" and case.mps.velocity_filter_rate_1_s * step_s > 1.0:
+        return (f"mps.velocity_filter_rate_1_s = {case.mps.velocity_filter_rate_1_s:g} /s times the longest step "
+                f"({step_s:g} s) exceeds 1: the explicit filter would be unstable; lower the rate or the step")
     return None
 
 

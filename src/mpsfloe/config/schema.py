@@ -87,7 +87,7 @@ class FluidCfg(Strict):
     filter_width_d: Annotated[float, Field(strict=True, gt=0, le=5, allow_inf_nan=False)] = 1.0
 
 
-STAGE_KEYS = ("collision", "surface", "source_term", "laplacian", "gradient")
+STAGE_KEYS = ("velocity_filter", "collision", "surface", "source_term", "laplacian", "gradient")
 
 
 def _refuse_unread(mps: "MPSCfg") -> None:
@@ -118,7 +118,7 @@ def _refuse_unread(mps: "MPSCfg") -> None:
 
 
 class MPSCfg(Strict):
-    """Model choices. collision, surface, source_term, laplacian and gradient name stages
+    """Model choices. velocity_filter, collision, surface, source_term, laplacian and gradient name stages
     of the scheme (scheme.py: STAGES lists the names each accepts); `scheme` is a preset
     of them (config/presets.py: "refined", the default; "waves", the refined stages with the
     pair form's corrected matrix and a cap of two spacings, the wave cases'; or "standard",
@@ -145,7 +145,11 @@ class MPSCfg(Strict):
     largest |div u*| the "divergence" source answers (it is held there beyond).
     divergence_model: the velocity divergence of the mixed source and of the space
     potential's "divergence" source, "plain" (D/n0) or "corrected" (with the corrective
-    matrix, exact for a linear velocity field; kernels/operators.divergence_vector)."""
+    matrix, exact for a linear velocity field; kernels/operators.divergence_vector).
+    velocity_filter: "off" or "biharmonic", the fourth-order filter of the fluid's
+    velocity in the predictor (scheme.BiharmonicFilter), which damps the particle-scale
+    mode at up to velocity_filter_rate_1_s a second and a wave many spacings long not at
+    all (r dt must stay below 1)."""
     scheme: Literal["standard", "refined", "waves"] = "refined"
     radius_number_density_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 2.1
     radius_laplacian_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 3.1
@@ -168,6 +172,8 @@ class MPSCfg(Strict):
     split_head_m: Annotated[float, Field(strict=True, gt=0, le=10, allow_inf_nan=False)] | None = 0.04
     split_head_d: Annotated[float, Field(strict=True, gt=0, le=100, allow_inf_nan=False)] | None = None
     split_pair_matrix: Literal["plain", "corrected"] = "plain"
+    velocity_filter: StrictStr = "off"
+    velocity_filter_rate_1_s: Annotated[float, Field(strict=True, gt=0, le=1000, allow_inf_nan=False)] = 200.0
     collision: StrictStr = "standard"
     collision_distance_d: Annotated[float, Field(strict=True, gt=0, lt=1)] = 0.5
     ds_distance_d: Annotated[float, Field(strict=True, gt=0, lt=1)] = 0.8

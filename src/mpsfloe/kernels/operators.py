@@ -668,3 +668,39 @@ def gradient_split_paired(pos_m, p, cap_Pa, ptr, idx, re_m, n0, role, corrected_
         out[i, 0] = ax + m[i, 0] * bx + m[i, 1] * by
         out[i, 1] = ay + m[i, 1] * bx + m[i, 2] * by
     return out
+
+
+@njit(parallel=True, cache=True, fastmath=FASTMATH)
+def _fluid_mean_difference(pos_m, q, role, body, ptr, idx, re_m, n0):
+    """L_i = sum_j (q_j - q_i) w_ij / n0 over the moving fluid particles i and j (zero
+    elsewhere), q two components: a smoothing operator, in pair form."""
+    n = pos_m.shape[0]
+    out = np.zeros((n, 2))
+    for i in prange(n):
+        if (role[i] & MOVES) == 0 or body[i] >= 0:
+            continue
+        sx = 0.0
+        sy = 0.0
+        for k in range(ptr[i], ptr[i + 1]):
+            j = idx[k]
+            if (role[j] & MOVES) == 0 or body[j] >= 0:
+                continue
+            dx = pos_m[j, 0] - pos_m[i, 0]
+            dy = pos_m[j, 1] - pos_m[i, 1]
+            w = weight(np.sqrt(dx * dx + dy * dy), re_m)
+            sx += (q[j, 0] - q[i, 0]) * w
+            sy += (q[j, 1] - q[i, 1]) * w
+        out[i, 0] = sx / n0
+        out[i, 1] = sy / n0
+    return out
+
+
+def biharmonic_filter_acceleration(pos_m, vel_m_s, role, body, ptr, idx, re_m, n0, rate_1_s):
+    """a_i = -(rate / 4) L(L(u))_i, L the fluid's mean-difference operator
+    (_fluid_mean_difference): a fourth-order velocity filter that damps the particle-scale
+    mode (|L| <= 2, so |L L| <= 4) at up to rate_1_s and a mode of wavenumber k at about
+    rate (lambda k^2 / 8)^2, lambda the model's at re (a wave ten spacings long or longer:
+    under a thousandth of it). Its pair form keeps the fluid's momentum; bodies, walls and
+    their pairs take no part."""
+    lap = _fluid_mean_difference(pos_m, vel_m_s, role, body, ptr, idx, re_m, n0)
+    return -0.25 * rate_1_s * _fluid_mean_difference(pos_m, lap, role, body, ptr, idx, re_m, n0)
