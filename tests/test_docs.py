@@ -27,6 +27,7 @@ def test_the_check_notices_a_stale_table(tmp_path, monkeypatch):
                       "<!-- end generated -->\n")
     for name, (_, table) in list(docs_tables.TARGETS.items()):   # every block to the copy only
         monkeypatch.setitem(docs_tables.TARGETS, name, (readme, table))
+    monkeypatch.setattr(docs_tables, "onset_figure", lambda *names: None)   # no picture drawn into docs/img
     assert docs_tables.main(["--check"]) == 1
     assert docs_tables.main([]) == 0 and "| old |" not in readme.read_text()
     assert docs_tables.main(["--check"]) == 0
