@@ -302,6 +302,23 @@ def still_water_table(res: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def free_surface_table(res: dict) -> str:
+    """Issue 41's trade-off: for each setting of validation.FREE_SURFACE_RUNS, the still-water
+    figures against their targets beside the sloshing mode's decay (<= 0.03 /s)."""
+    fs = res.get("free_surface")
+    if not fs:
+        return "(not measured yet: run `mpsfloe validate --only free_surface`)\n"
+    lines = ["| d = 1 cm | rms speed, 4-5 s (<= 0.01 m/s) | largest (<= 0.05 m/s) | interior pressure (<= 2 %) "
+             "| bed probe range (<= 2 %) | floe tilt (<= 1 degree) | floe heave (within 0.2 d) "
+             "| sloshing decay (<= 0.03 /s) | sloshing omega against linear theory |", "|---" * 9 + "|"]
+    for name, v in fs.items():
+        lines.append(f"| {name} | {v['rms_speed_m_s']:.4f} | {v['max_speed_m_s']:.3f} | "
+                     f"{100 * v['pressure_rms_rel_error']:.1f} % | {100 * v['bed_probe_range_rel']:.1f} % | "
+                     f"{v['floe_tilt_deg']:.2f} | {v['floe_heave_d'][0]:+.2f} to {v['floe_heave_d'][1]:+.2f} d | "
+                     f"{v['sloshing_sigma_1_s']:.3f} /s | {pct(v['sloshing_omega_rel_error'])} |")
+    return "\n".join(lines) + "\n"
+
+
 def paddle_theory_table(res: dict) -> str:
     """The short crest from each paddle law (validation.run_short_crest)."""
     runs = res.get("paddle_theory")
@@ -552,6 +569,49 @@ def draft_table() -> str:
     return "\n".join(lines) + "\n"
 
 
+# the floe's thickness (m) -> its sweep over the inflow speed (the floe 10 cm long, s.g. 0.91,
+# centred at its draft; the 4 cm floe is the corner-fix rerun's), kept in docs/img/onset
+THICKNESS_SWEEPS = {0.02: "floe_at_plate_thick2", 0.04: "floe_at_plate_fix", 0.08: "floe_at_plate_thick8"}
+
+
+def thickness_table() -> str:
+    """docs/results.md's table of the floe's thickness: per thickness and speed the members,
+    the probability of going under (95 % Wilson interval), the modes and the time from the
+    passage's start to fully under; then each thickness's onset as U and as the densimetric
+    Froude number U / sqrt(g t (1 - s)), the scaling a floe's buoyancy against the current's
+    drag and suction suggests (constant if the onset goes as sqrt(t))."""
+    lines = ["| thickness | inflow (m/s) | members finished | goes under: p (95 % interval) | modes | "
+             "passage to fully under (s) |", "|---|---|---|---|---|---|"]
+    onsets = []
+    for t_m, name in THICKNESS_SWEEPS.items():
+        path = ONSET / f"{name}.json"
+        if not path.exists():
+            lines.append(f"| {100 * t_m:g} cm | not run yet | | | | |")
+            continue
+        ens = json.loads(path.read_text())
+        for pt in ens["points"]:
+            u = next(iter(pt["values"].values()))
+            f = pt["floes"][0] if pt["floes"] else None
+            g = f["goes_under"] if f else {"of": 0}
+            modes = ", ".join(f"{m} {v['count']}" for m, v in f["modes"].items() if v["count"]) if f else ""
+            tt = f.get("time_to_submerge_s", {}) if f else {}
+            lines.append(f"| {100 * t_m:g} cm | {u:g} | {pt['finished']} of {pt['members']} | "
+                         + (f"{g['p']:.2f} ({g['low']:.2f}-{g['high']:.2f}), {g['count']} of {g['of']} | "
+                            if g["of"] else "– | ")
+                         + f"{modes or '–'} | " + (f"{tt['mean']:.2f} ± {tt['std']:.2f}" if tt.get("n") else "–")
+                         + " |")
+        onset = (ens.get("onset") or {}).get("pooled")
+        done = "" if ens.get("complete") else " (members still to run)"
+        if onset:
+            U = onset["value"]
+            below = f", not at {onset['below']:g}" if onset.get("below") is not None else ", the lowest speed swept"
+            onsets.append(f"{100 * t_m:g} cm: {U:g} m/s{below}, U / sqrt(g t (1 - s)) = "
+                          f"{U / math.sqrt(9.81 * t_m * (1 - 0.91)):.2f}{done}")
+        else:
+            onsets.append(f"{100 * t_m:g} cm: no speed swept reaches p >= 0.5{done}")
+    return "\n".join(lines) + "\n\nOnset (the lowest speed with p >= 0.5): " + "; ".join(onsets) + ".\n"
+
+
 def _under(row: dict) -> bool:
     """A members.csv floe row went fully under the structure (ensemble.stats.submerged)."""
     return row["submerged_at_s"] != "" and row["carried_over"] != "true"
@@ -646,6 +706,7 @@ TARGETS = {"status": (ROOT / "README.md", readme_status),
            "onset_fix": (ROOT / "docs" / "results.md", lambda res: onset_table(res, "floe_at_plate_fix")),
            "row_map": (ROOT / "docs" / "results.md", row_table),
            "plate_draft": (ROOT / "docs" / "results.md", lambda res: draft_table()),
+           "floe_thickness": (ROOT / "docs" / "results.md", lambda res: thickness_table()),
            "validation": (ROOT / "docs" / "validation.md", readme_validation),
            "measured": (ROOT / "docs" / "validation.md", validation_measured),
            "still_water": (ROOT / "docs" / "validation.md", still_water_table),
@@ -656,7 +717,8 @@ TARGETS = {"status": (ROOT / "README.md", readme_status),
            "second_order": (ROOT / "docs" / "validation.md", second_order_table),
            "regular_absorption": (ROOT / "docs" / "validation.md", regular_absorption_table),
            "focused_group": (ROOT / "docs" / "validation.md", focused_group_table),
-           "sloshing": (ROOT / "docs" / "validation.md", sloshing_table)}
+           "sloshing": (ROOT / "docs" / "validation.md", sloshing_table),
+           "free_surface": (ROOT / "docs" / "validation.md", free_surface_table)}
 
 
 def render(path: Path, res: dict) -> str:
