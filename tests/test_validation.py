@@ -187,6 +187,33 @@ def test_refined_preset_meets_the_still_water_targets():
     assert max(abs(h) for h in floe["floe_heave_d"]) <= 0.2, floe
 
 
+def test_free_surface_preset_keeps_water_still_and_a_standing_wave_undamped():
+    """Issue 41: mps.scheme = "free_surface" (the wave cases' corrected pair form and cap of
+    two spacings, the corrected divergence, the verlet step by time.integrator = "auto", the
+    hexagonal start, the biharmonic velocity filter at 450 /s) meets issue 12's still-water
+    targets, here over 2-3 s, as the refined preset does above, and keeps the sloshing box's
+    first mode at linear theory's frequency within 1 % and its decay at most 0.03 /s over 8 s
+    (the refined preset's: 0.30 /s). Measured over 4-5 s: 0.0030 m/s, 0.017 m/s, 1.0 %,
+    0.9 %; 0.85 degrees, -0.11 to -0.02 d; the mode +0.4 %, 0.022 /s (docs/validation.md,
+    "The velocity filter": without the filter this setting's still water is 0.025 m/s rms)."""
+    import tempfile
+    from pathlib import Path
+    from mpsfloe.validation import floe_rest_summary, run_floe_at_rest, run_sloshing, still_water_summary
+    preset = ['mps.scheme="free_surface"']
+    tank = still_water_summary(run_hydrostatic(0.01, 3.0, preset), window_s=1.0, settle_s=1.0)
+    assert tank["rms_speed_m_s"] <= 0.01, tank
+    assert tank["max_speed_m_s"] <= 0.05, tank
+    assert tank["pressure_rms_rel_error"] <= 0.02, tank
+    assert tank["bed_probe_range_rel"] <= 0.02, tank
+    floe = floe_rest_summary(run_floe_at_rest(0.01, 3.0, preset))
+    assert floe["floe_tilt_deg"] <= 1.0, floe
+    assert max(abs(h) for h in floe["floe_heave_d"]) <= 0.2, floe
+    with tempfile.TemporaryDirectory() as tmp:
+        mode = run_sloshing(Path(tmp) / "box", 0.01, 8.0, preset)
+    assert abs(mode["omega_rel_error"]) <= 0.01, mode
+    assert mode["sigma_1_s"] <= 0.03, mode
+
+
 @pytest.fixture(scope="module")
 def dam_break():
     return run_dam_break(spacing_m=0.01, T_end=3.2)  # L/d = 25, the case's scheme (refined)

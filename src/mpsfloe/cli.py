@@ -63,7 +63,8 @@ def _parser() -> argparse.ArgumentParser:
                           "--out docs/img updates the documentation's, then 'make docs')")
     val.add_argument("--only", action="append", choices=["hydrostatic", "still_water", "plate", "impact", "dam_break",
                                                        "channel", "waves", "flume", "flume_depths", "focused_group",
-                                                       "sloshing", "regular_absorption", "second_order"],
+                                                       "sloshing", "regular_absorption", "second_order",
+                                                       "free_surface"],
                      help="run only these validations (repeatable); results.json keeps the others")
     for name, what in (("ensemble", "N runs of a case that differ in their seed, on Dask"),
                        ("sweep", "an ensemble at every point of a grid of case keys, on Dask")):

@@ -94,9 +94,9 @@ class BiharmonicFilter:
     moving fluid particles within re_nd (kernels/operators.biharmonic_filter_acceleration).
     It takes out what lives at one or two spacings, the particle-scale jitter of the step,
     at up to r = mps.velocity_filter_rate_1_s a second, and leaves a mode of wavenumber k
-    the rate r (lambda k^2 / 8)^2 (lambda ~ 1.3 d^2 at re_nd = 2.1 d): a wave ten spacings
-    long keeps 99.8 % of its amplitude a second at r = 200 /s, a wave a hundred spacings
-    long all of it. Hyperviscosity of this kind is the spectral codes' and LES filters'
+    the rate r (lambda k^2 / 8)^2 (lambda ~ 1.4 d^2 at re_nd = 2.1 d): at r = 200 /s the
+    particle-scale mode decays at 90 /s, a wave ten spacings long at about 1 /s, a wave a
+    hundred spacings long at 1e-4 /s. Hyperviscosity of this kind is the spectral codes' and LES filters'
     way of removing grid-scale noise without a viscosity on the resolved flow; in pair form it
     keeps the fluid's momentum. Bodies and walls take no part (a floe's rigid motion is its
     own). Stable for r dt < 1 (the load check refuses more)."""

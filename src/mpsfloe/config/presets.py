@@ -35,3 +35,12 @@ PRESETS = {
 # start; docs/validation.md, "The pair form's matrix" and "The wave cases' cap"). Its cases
 # start on the square lattice (`particles.arrangement = "square"`).
 PRESETS["waves"] = {**PRESETS["refined"], "split_pair_matrix": "corrected", "split_head_d": 2.0}
+# one setting for still water and waves (issue 41; docs/validation.md, "The velocity filter"):
+# the wave cases' stages from the hexagonal start (particles.arrangement "auto"), with the
+# verlet step (time.integrator "auto"), which keeps a wave undamped, the corrected divergence,
+# which keeps a short wave's strain from reading as a divergence at the surface rows, and the
+# biharmonic velocity filter at 450 /s, which takes out the particle-scale jitter both make:
+# at d = 1 cm the tank at rest 0.0030 m/s rms, 0.017 m/s at most, the floe within 0.85
+# degrees, the sloshing mode decaying at 0.022 /s (0.30 under "refined")
+PRESETS["free_surface"] = {**PRESETS["waves"], "divergence_model": "corrected", "velocity_filter": "biharmonic",
+                           "velocity_filter_rate_1_s": 450.0}

@@ -150,7 +150,7 @@ class MPSCfg(Strict):
     velocity in the predictor (scheme.BiharmonicFilter), which damps the particle-scale
     mode at up to velocity_filter_rate_1_s a second and a wave many spacings long not at
     all (r dt must stay below 1)."""
-    scheme: Literal["standard", "refined", "waves"] = "refined"
+    scheme: Literal["standard", "refined", "waves", "free_surface"] = "refined"
     radius_number_density_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 2.1
     radius_laplacian_d: Annotated[float, Field(strict=True, gt=1, le=6, allow_inf_nan=False)] = 3.1
     surface: StrictStr = "threshold"
@@ -250,12 +250,15 @@ class TimeCfg(Strict):
     for the motion, no such loss; the density terms of the PPE (the source's relaxation,
     the compressibility) are doubled so that the half drift's displacement removes the
     same share of the density error, and the regulariser's shift is taken half at once,
-    half with the second drift (kernels/motion.py, Model.position_weight; docs/physics.md)."""
+    half with the second drift (kernels/motion.py, Model.position_weight; docs/physics.md).
+    "auto" (the default) is "verlet" under mps.scheme = "free_surface", whose stages are
+    chosen with it, and "euler" under the other presets (the case's resolved case.json
+    gives which)."""
     end_time_s: Positive
     courant: Annotated[float, Field(strict=True, gt=0, le=1)] = 0.2
     max_dt_s: Positive = 1.0e-3
     fixed_dt_s: Positive | None = None
-    integrator: Literal["euler", "verlet"] = "euler"
+    integrator: Literal["auto", "euler", "verlet"] = "auto"
 
 
 class OutputCfg(Strict):
@@ -670,6 +673,14 @@ class Case(Strict):
         return self.model_copy(update={
             "solids": [s.model_copy(update={"y_max_m": crest}) if s.name == w.solid else s for s in self.solids],
             "sinks": [s.model_copy(update={"y_max_m": crest}) if s.name in w.sinks else s for s in self.sinks]})
+
+    @model_validator(mode="after")
+    def _integrator(self):
+        """time.integrator "auto": the verlet step under the free_surface preset, else euler."""
+        if self.time.integrator != "auto":
+            return self
+        chosen = "verlet" if self.mps.scheme == "free_surface" else "euler"
+        return self.model_copy(update={"time": self.time.model_copy(update={"integrator": chosen})})
 
     @model_validator(mode="after")
     def _consistent(self):

@@ -19,7 +19,7 @@ from mpsfloe.validation.sloshing import plot_sloshing, run_sloshing
 
 
 VALIDATIONS = ("hydrostatic", "still_water", "plate", "impact", "dam_break", "channel", "waves", "flume",
-               "flume_depths", "focused_group", "sloshing", "regular_absorption", "second_order")
+               "flume_depths", "focused_group", "sloshing", "regular_absorption", "second_order", "free_surface")
 
 
 # the regular waves of `mpsfloe validate --only flume_depths`: the wave_flume's other
@@ -84,6 +84,46 @@ SLOSHING_RUNS = {"standard, d = 1 cm": (0.01, ['mps.scheme="standard"']),
                      (0.01, [*WAVE_CASES_GRADIENT, 'mps.divergence_model="corrected"']),
                  "the wave_flume's stages and step (the same with the verlet integrator), d = 1 cm":
                      (0.01, [*WAVE_CASES_GRADIENT, 'mps.divergence_model="corrected"', 'time.integrator="verlet"'])}
+
+
+# the settings of `mpsfloe validate --only free_surface` (issue 41: still water against a
+# wave's loss): label -> overrides, each run in the hydrostatic tank and floe_at_rest to 5 s
+# and in the sloshing box to 8 s at d = 1 cm
+_WAVES_HEX_VERLET = ['mps.scheme="waves"', 'particles.arrangement="hexagonal"', 'time.integrator="verlet"']
+_FILTER = 'mps.velocity_filter="biharmonic"'
+FREE_SURFACE_RUNS = {
+    "refined (euler, hexagonal)": ['mps.scheme="refined"'],
+    "refined, verlet": ['mps.scheme="refined"', 'time.integrator="verlet"'],
+    "waves (euler, square): the wave cases' today": WAVE_CASES_GRADIENT,
+    "waves, hexagonal": ['mps.scheme="waves"', 'particles.arrangement="hexagonal"'],
+    "waves, square, verlet": ['mps.scheme="waves"', 'particles.arrangement="square"', 'time.integrator="verlet"'],
+    "waves, hexagonal, verlet": _WAVES_HEX_VERLET,
+    "waves, hexagonal, verlet, corrected divergence": [*_WAVES_HEX_VERLET, 'mps.divergence_model="corrected"'],
+    "waves, hexagonal, verlet, filter 50 /s": [*_WAVES_HEX_VERLET, _FILTER, "mps.velocity_filter_rate_1_s=50.0"],
+    "waves, hexagonal, verlet, filter 200 /s": [*_WAVES_HEX_VERLET, _FILTER],
+    "waves, hexagonal, verlet, filter 200 /s, corrected divergence":
+        [*_WAVES_HEX_VERLET, _FILTER, 'mps.divergence_model="corrected"'],
+    "waves, hexagonal, verlet, filter 200 /s, a cap of one spacing": [*_WAVES_HEX_VERLET, _FILTER, "mps.split_head_d=1.0"],
+    "waves, hexagonal, verlet, filter 200 /s, relaxation 0.01":
+        [*_WAVES_HEX_VERLET, _FILTER, "mps.pressure_relaxation=0.01"],
+    "waves, square, verlet, corrected divergence, filter 200 /s (the wave_flume's with the filter)":
+        ['mps.scheme="waves"', 'particles.arrangement="square"', 'time.integrator="verlet"',
+         'mps.divergence_model="corrected"', _FILTER],
+    "waves, square, verlet, corrected divergence, filter 450 /s": [
+        'mps.scheme="free_surface"', 'particles.arrangement="square"'],
+    "free_surface (waves, hexagonal, verlet, corrected divergence, filter 450 /s)": ['mps.scheme="free_surface"'],
+}
+
+
+def free_surface_summary(overrides, spacing_m: float = 0.01) -> dict:
+    """One setting of FREE_SURFACE_RUNS: the still-water figures (still_water_summary,
+    floe_rest_summary over 4-5 s and after 1 s) and the sloshing mode's fit."""
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        slosh = run_sloshing(Path(tmp) / "sloshing", spacing_m, 8.0, overrides)
+    return {**still_water_summary(run_hydrostatic(spacing_m, 5.0, overrides)),
+            **floe_rest_summary(run_floe_at_rest(spacing_m, 5.0, overrides)),
+            "sloshing_sigma_1_s": slosh["sigma_1_s"], "sloshing_omega_rel_error": slosh["omega_rel_error"]}
 
 
 def validate_all(out_dir: Path, only=None) -> dict:
@@ -211,6 +251,8 @@ def validate_all(out_dir: Path, only=None) -> dict:
             summary["sloshing"] = {label: run_sloshing(runs[label], d, 8.0, over)
                                    for label, (d, over) in SLOSHING_RUNS.items()}
             plot_sloshing(runs, out_dir / "sloshing.png")
+        if "free_surface" in wanted:
+            summary["free_surface"] = {label: free_surface_summary(over) for label, over in FREE_SURFACE_RUNS.items()}
         if "regular_absorption" in wanted:
             summary["regular_absorption"] = {
                 label: run_regular_absorption(Path(tmp) / f"regular_{on}", on)
