@@ -552,21 +552,31 @@ def draft_table() -> str:
     lines = ["| underside below still water | members finished | goes under: p (95 % interval) | modes | "
              "passage to fully under (s) |", "|---|---|---|---|---|"]
     for depth_m, name in DRAFT_SWEEPS.items():
-        path = ONSET / f"{name}.json"
-        if not path.exists():
+        ens = kept_sweep(name)
+        if ens is None:
             lines.append(f"| {100 * depth_m:g} cm | not run yet | | | |")
             continue
-        ens = json.loads(path.read_text())
         pt = next(p for p in ens["points"] if abs(next(iter(p["values"].values())) - DRAFT_SPEED_M_S) < 1e-9)
-        f = pt["floes"][0] if pt["floes"] else None
-        g = f["goes_under"] if f else {"of": 0}
-        modes = ", ".join(f"{m} {v['count']}" for m, v in f["modes"].items() if v["count"]) if f else "–"
-        t = f.get("time_to_submerge_s", {}) if f else {}
-        lines.append(f"| {100 * depth_m:g} cm | {pt['finished']} of {pt['members']} | "
-                     + (f"{g['p']:.2f} ({g['low']:.2f}-{g['high']:.2f}), {g['count']} of {g['of']} | " if g["of"]
-                        else "– | ")
-                     + f"{modes or '–'} | " + (f"{t['mean']:.2f} ± {t['std']:.2f}" if t.get("n") else "–") + " |")
+        lines.append(f"| {100 * depth_m:g} cm | {one_floe_cells(pt)} |")
     return "\n".join(lines) + "\n"
+
+
+def kept_sweep(name: str) -> dict | None:
+    """A sweep's ensemble.json kept as docs/img/onset/NAME.json, or None before it has run."""
+    path = ONSET / f"{name}.json"
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def one_floe_cells(pt: dict) -> str:
+    """A one-floe sweep point's table cells: members finished, the probability of going under
+    (95 % Wilson interval), the modes, the time from the passage's start to fully under."""
+    f = pt["floes"][0] if pt["floes"] else None
+    g = f["goes_under"] if f else {"of": 0}
+    modes = ", ".join(f"{m} {v['count']}" for m, v in f["modes"].items() if v["count"]) if f else ""
+    t = f.get("time_to_submerge_s", {}) if f else {}
+    return (f"{pt['finished']} of {pt['members']} | "
+            + (f"{g['p']:.2f} ({g['low']:.2f}-{g['high']:.2f}), {g['count']} of {g['of']} | " if g["of"] else "– | ")
+            + f"{modes or '–'} | " + (f"{t['mean']:.2f} ± {t['std']:.2f}" if t.get("n") else "–"))
 
 
 # the floe's thickness (m) -> its sweep over the inflow speed (the floe 10 cm long, s.g. 0.91,
@@ -584,22 +594,12 @@ def thickness_table() -> str:
              "passage to fully under (s) |", "|---|---|---|---|---|---|"]
     onsets = []
     for t_m, name in THICKNESS_SWEEPS.items():
-        path = ONSET / f"{name}.json"
-        if not path.exists():
+        ens = kept_sweep(name)
+        if ens is None:
             lines.append(f"| {100 * t_m:g} cm | not run yet | | | | |")
             continue
-        ens = json.loads(path.read_text())
         for pt in ens["points"]:
-            u = next(iter(pt["values"].values()))
-            f = pt["floes"][0] if pt["floes"] else None
-            g = f["goes_under"] if f else {"of": 0}
-            modes = ", ".join(f"{m} {v['count']}" for m, v in f["modes"].items() if v["count"]) if f else ""
-            tt = f.get("time_to_submerge_s", {}) if f else {}
-            lines.append(f"| {100 * t_m:g} cm | {u:g} | {pt['finished']} of {pt['members']} | "
-                         + (f"{g['p']:.2f} ({g['low']:.2f}-{g['high']:.2f}), {g['count']} of {g['of']} | "
-                            if g["of"] else "– | ")
-                         + f"{modes or '–'} | " + (f"{tt['mean']:.2f} ± {tt['std']:.2f}" if tt.get("n") else "–")
-                         + " |")
+            lines.append(f"| {100 * t_m:g} cm | {next(iter(pt['values'].values())):g} | {one_floe_cells(pt)} |")
         onset = (ens.get("onset") or {}).get("pooled")
         done = "" if ens.get("complete") else " (members still to run)"
         if onset:
