@@ -33,7 +33,8 @@ import numpy as np
 
 from mpsfloe.kernels.collision import collide, dynamic_stabilisation
 from mpsfloe.kernels.operators import (LAPLACIAN_HIGHER_ORDER, LAPLACIAN_STANDARD,
-                                       biharmonic_filter_acceleration, divergence_vector, gradient_from_minimum, gradient_scalar,
+                                       biharmonic_filter_acceleration, divergence_vector, gradient_from_minimum,
+                                       gradient_scalar,
                                        gradient_split, gradient_split_paired,
                                        lattice_laplacian_density,
                                        number_density_rate, space_potential_extrapolated,
@@ -96,10 +97,13 @@ class BiharmonicFilter:
     at up to r = mps.velocity_filter_rate_1_s a second, and leaves a mode of wavenumber k
     the rate r (lambda k^2 / 8)^2 (lambda ~ 1.4 d^2 at re_nd = 2.1 d): at r = 200 /s the
     particle-scale mode decays at 90 /s, a wave ten spacings long at about 1 /s, a wave a
-    hundred spacings long at 1e-4 /s. Hyperviscosity of this kind is the spectral codes' and LES filters'
-    way of removing grid-scale noise without a viscosity on the resolved flow; in pair form it
-    keeps the fluid's momentum. Bodies and walls take no part (a floe's rigid motion is its
-    own). Stable for r dt < 1 (the load check refuses more)."""
+    hundred spacings long at 1e-4 /s. Hyperviscosity of this kind is the spectral codes'
+    and LES filters' way of removing grid-scale noise without a viscosity on the resolved
+    flow; in pair form it keeps the fluid's momentum. Bodies and walls take no part (a
+    floe's rigid motion is its own). At the free surface and beside walls L is one-sided
+    and reads a smooth field's gradient, so there it acts on a wave as well (at 450 /s a
+    solitary wave stands about a tenth high; docs/validation.md). Stable for r dt < 1 (the
+    load check refuses more)."""
 
     reads = ("velocity_filter_rate_1_s",)
 

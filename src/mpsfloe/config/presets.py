@@ -41,6 +41,7 @@ PRESETS["waves"] = {**PRESETS["refined"], "split_pair_matrix": "corrected", "spl
 # which keeps a short wave's strain from reading as a divergence at the surface rows, and the
 # biharmonic velocity filter at 450 /s, which takes out the particle-scale jitter both make:
 # at d = 1 cm the tank at rest 0.0030 m/s rms, 0.017 m/s at most, the floe within 0.85
-# degrees, the sloshing mode decaying at 0.022 /s (0.30 under "refined")
+# degrees, the sloshing mode decaying at 0.022 /s (0.30 under "refined"); the filter's
+# one-sided operator at the surface raises its solitary wave by 12-16 %, so no case takes it yet
 PRESETS["free_surface"] = {**PRESETS["waves"], "divergence_model": "corrected", "velocity_filter": "biharmonic",
                            "velocity_filter_rate_1_s": 450.0}

@@ -61,7 +61,7 @@ def _candidates(cell, start, ncx, ncy, reach):
 
 
 @njit(cache=True)
-def _insertion_sort(a, lo, hi):
+def insertion_sort(a, lo, hi):
     """Sort a[lo:hi] in place; linear time on the nearly sorted rows of a cell-sorted set."""
     for k in range(lo + 1, hi):
         v = a[k]
@@ -98,7 +98,7 @@ def _fill(pos_m, cell, start, order, ncx, ncy, reach, r2, slots, idx, counts, r2
                 idx[c] = j
                 c += np.int64(dx * dx + dy * dy < r2) & np.int64(j != i)
         # rows sorted by index: the PPE matrix is assembled straight from them
-        _insertion_sort(idx, slots[i], c)
+        insertion_sort(idx, slots[i], c)
         counts[i] = c - slots[i]
         if near_idx.shape[0] == 0:
             continue

@@ -698,9 +698,11 @@ def _fluid_mean_difference(pos_m, q, role, body, ptr, idx, re_m, n0):
 def biharmonic_filter_acceleration(pos_m, vel_m_s, role, body, ptr, idx, re_m, n0, rate_1_s):
     """a_i = -(rate / 4) L(L(u))_i, L the fluid's mean-difference operator
     (_fluid_mean_difference): a fourth-order velocity filter that damps the particle-scale
-    mode (|L| <= 2, so |L L| <= 4) at up to rate_1_s and a mode of wavenumber k at about
-    rate (lambda k^2 / 8)^2, lambda the model's at re (a wave ten spacings long or longer:
-    under a thousandth of it). Its pair form keeps the fluid's momentum; bodies, walls and
+    mode (|L| <= 2, so |L L| <= 4) at up to rate_1_s and, inside the water, a mode of
+    wavenumber k at about rate (lambda k^2 / 8)^2, lambda the model's at re (a wave ten
+    spacings long: 0.5 % of the rate; a hundred: 5e-7 of it). Where the neighbourhood is
+    one-sided (the free surface, beside a wall) L reads a smooth field's gradient, so there
+    it acts on the flow too. Its pair form keeps the fluid's momentum; bodies, walls and
     their pairs take no part."""
     lap = _fluid_mean_difference(pos_m, vel_m_s, role, body, ptr, idx, re_m, n0)
     return -0.25 * rate_1_s * _fluid_mean_difference(pos_m, lap, role, body, ptr, idx, re_m, n0)

@@ -11,6 +11,8 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit, prange
 
+from mpsfloe.kernels.neighbors import insertion_sort
+
 BLOCK = 2048   # entries per block of a sum: 12 blocks for the reference dam break
 
 
@@ -125,20 +127,6 @@ def cg_direction(beta, z, p):
         p[i] = z[i] + beta * p[i]
 
 
-@njit(cache=True)
-def _insertion_sort_by_key(keys, vals, lo, hi):
-    """Sort keys[lo:hi] ascending in place, vals[lo:hi] with them."""
-    for k in range(lo + 1, hi):
-        key, val = keys[k], vals[k]
-        m = k - 1
-        while m >= lo and keys[m] > key:
-            keys[m + 1] = keys[m]
-            vals[m + 1] = vals[m]
-            m -= 1
-        keys[m + 1] = key
-        vals[m + 1] = val
-
-
 @njit(parallel=True, cache=True)
 def _spgemm_fill(a_ptr, a_idx, a_val, b_ptr, b_idx, b_val, n_col, bound, sort_rows, chunks, c_idx, c_val, counts):
     """The rows of C = A B into their slots c_idx/c_val[bound[i]:] (their number into
@@ -164,7 +152,7 @@ def _spgemm_fill(a_ptr, a_idx, a_val, b_ptr, b_idx, b_val, n_col, bound, sort_ro
                         c_idx[m] = j
                         m += 1
             if sort_rows:
-                _insertion_sort_by_key(c_idx, c_val, lo, m)
+                insertion_sort(c_idx, lo, m)   # the columns; their values are read from sums after
             out = lo
             for q in range(lo, m):
                 j = c_idx[q]

@@ -108,7 +108,8 @@ def wall_over_momentum_balance(res: ImpactResult, t0_s: float, t1_s: float) -> f
     w = (t > t0_s) & (t <= t1_s)
     first, last = np.flatnonzero(w)[[0, -1]]
     m = np.asarray(res.momentum_beyond_N_s_m)
-    balance = (np.asarray(res.section_flux_N_m)[w] * dt[w]).sum() - (m[last] - m[first - 1])
+    before = max(first - 1, 0)   # the momentum at the window's start: the record before its first
+    balance = (np.asarray(res.section_flux_N_m)[w] * dt[w]).sum() - (m[last] - m[before])
     return float((np.asarray(res.wall_force_N_m)[w] * dt[w]).sum() / balance)
 
 
